@@ -1,0 +1,1 @@
+//! palmflow-messages (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-model (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-c3 (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-franka-io (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-osc (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-pose-estimation (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-state-estimation (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-task (under construction)

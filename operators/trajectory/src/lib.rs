@@ -1,0 +1,1 @@
+//! palmflow-trajectory (under construction)

@@ -1,0 +1,1 @@
+//! palmflow-runtime (under construction)

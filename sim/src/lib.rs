@@ -1,0 +1,1 @@
+//! palmflow-sim (under construction)
