@@ -1,1 +1,3 @@
 //! palmflow-sim (under construction)
+
+pub mod camera;

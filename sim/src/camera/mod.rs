@@ -1,0 +1,1 @@
+//! Camera renderer (owned by the pose-estimation helper).
