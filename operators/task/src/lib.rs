@@ -1,1 +1,308 @@
-//! palmflow-task (under construction)
+//! The tray-retrieval task of the paper (Table I): a target sequencer for C3.
+//!
+//! Targets are visited in order. Target `k` is *reached* when the tray position is within
+//! `threshold_m` (5 cm) of its tray target; the sequencer then waits `idle_s` (0.5 s at the first
+//! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
+//! Like that code, the idle timer starts at the first entry and does not restart if the tray
+//! leaves the ball again (but it is measured exactly, without their whole-second truncation).
+//!
+//! Each update produces the C3 target `x_des` (19-dim LCS layout
+//! `[p_ee(3), q_tray(wxyz), p_tray(3), v_ee(3), w_tray(3), v_tray(3)]`): the EE and tray targets, a
+//! flat tray, zero velocities except the tray's desired angular velocity, which is the axis-angle
+//! orientation error `log(q_des q_tray^-1)` (notes section 3.8), and the task outcome: success once
+//! the last target is reached, failure if the tray falls, leaves the workspace, or time runs out.
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Most targets a task may have.
+pub const MAX_TARGETS: usize = 8;
+
+/// One target of the sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// Tray position target, world frame, m.
+    pub tray: [f64; 3],
+    /// EE position target, world frame, m.
+    pub ee: [f64; 3],
+    /// Time to stay after reaching this target before the next is given, s.
+    pub idle_s: f64,
+}
+
+/// Task parameters; defaults are the paper's Table I.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskParams {
+    pub targets: Vec<TargetSpec>,
+    /// Distance of the tray to its target that counts as reached, m. Default 0.05.
+    pub threshold_m: f64,
+    /// A run that has not succeeded by this time fails, s. Default 20.
+    pub time_limit_s: f64,
+    /// The tray counts as fallen below this height, m. Default 0.35 (the supports' top is 0.474).
+    pub fall_z_m: f64,
+    /// The tray must stay inside this box (world, m): `[x_min, y_min, z_min]`.
+    pub workspace_min: [f64; 3],
+    /// Upper corner of the tray workspace box, m.
+    pub workspace_max: [f64; 3],
+}
+
+impl Default for TaskParams {
+    fn default() -> Self {
+        Self {
+            targets: vec![
+                TargetSpec { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5 },
+                TargetSpec { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0 },
+                TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0 },
+            ],
+            threshold_m: 0.05,
+            time_limit_s: 20.0,
+            fall_z_m: 0.35,
+            workspace_min: [0.1, -0.5, 0.35],
+            workspace_max: [1.2, 0.5, 1.2],
+        }
+    }
+}
+
+/// A parameter the task cannot use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("task parameter `{field}` = {value}: {rule}")]
+pub struct TaskParamError {
+    pub field: String,
+    pub value: String,
+    pub rule: &'static str,
+}
+
+impl TaskParams {
+    /// Checks every field; names the one that is wrong.
+    pub fn validate(&self) -> Result<(), TaskParamError> {
+        let err = |field: String, value: String, rule| Err(TaskParamError { field, value, rule });
+        if self.targets.is_empty() || self.targets.len() > MAX_TARGETS {
+            return err("targets".into(), format!("{} targets", self.targets.len()), "needs 1 to 8 targets");
+        }
+        for (i, t) in self.targets.iter().enumerate() {
+            for (name, v) in [("tray", t.tray), ("ee", t.ee)] {
+                if v.iter().any(|x| !x.is_finite()) {
+                    return err(format!("targets[{i}].{name}"), format!("{v:?}"), "must be finite");
+                }
+            }
+            if !(t.idle_s.is_finite() && t.idle_s >= 0.0) {
+                return err(format!("targets[{i}].idle_s"), t.idle_s.to_string(), "must be >= 0 s");
+            }
+        }
+        for (field, v) in [("threshold_m", self.threshold_m), ("time_limit_s", self.time_limit_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return err(field.into(), v.to_string(), "must be a positive number");
+            }
+        }
+        if !self.fall_z_m.is_finite() {
+            return err("fall_z_m".into(), self.fall_z_m.to_string(), "must be finite");
+        }
+        for a in 0..3 {
+            let (lo, hi) = (self.workspace_min[a], self.workspace_max[a]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return err(format!("workspace_min[{a}]/workspace_max[{a}]"), format!("{lo} / {hi}"), "need min < max");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How a run ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Outcome {
+    Running,
+    Success,
+    /// The tray fell below `fall_z_m`.
+    TrayFell,
+    /// The tray left the workspace box.
+    LeftWorkspace,
+    /// `time_limit_s` passed.
+    TimeLimit,
+    /// The state handed in was not finite.
+    BadState,
+}
+
+/// What the sequencer says after an update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskOutput {
+    /// C3 target, 19-dim LCS layout.
+    pub x_des: [f64; 19],
+    /// Index of the target being pursued (== number of targets once all are done).
+    pub phase: usize,
+    /// When each target was first reached, s (NaN = not yet).
+    pub reached_at_s: [f64; MAX_TARGETS],
+    pub outcome: Outcome,
+}
+
+/// The Table I target sequencer.
+#[derive(Debug, Clone)]
+pub struct TaskSequencer {
+    params: TaskParams,
+    out: TaskOutput,
+    t_start_s: Option<f64>,
+}
+
+impl TaskSequencer {
+    pub fn new(params: TaskParams) -> Result<Self, TaskParamError> {
+        params.validate()?;
+        let mut s = Self {
+            out: TaskOutput {
+                x_des: [0.0; 19],
+                phase: 0,
+                reached_at_s: [f64::NAN; MAX_TARGETS],
+                outcome: Outcome::Running,
+            },
+            params,
+            t_start_s: None,
+        };
+        s.write_target(0, &UnitQuaternion::identity());
+        Ok(s)
+    }
+
+    pub fn params(&self) -> &TaskParams {
+        &self.params
+    }
+
+    pub fn output(&self) -> &TaskOutput {
+        &self.out
+    }
+
+    /// Advances the sequence with the LCS state `x` at time `t_s`. Once the outcome is decided
+    /// it no longer changes.
+    pub fn update(&mut self, t_s: f64, x: &[f64; 19]) -> &TaskOutput {
+        if self.out.outcome != Outcome::Running {
+            return &self.out;
+        }
+        let t0 = *self.t_start_s.get_or_insert(t_s);
+        if !x.iter().all(|v| v.is_finite()) || !t_s.is_finite() {
+            self.out.outcome = Outcome::BadState;
+            return &self.out;
+        }
+        let p_tray = Vector3::new(x[7], x[8], x[9]);
+        let q_tray = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+        let n = self.params.targets.len();
+        if self.out.phase < n {
+            let k = self.out.phase;
+            let spec = self.params.targets[k];
+            if self.out.reached_at_s[k].is_nan() && (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m
+            {
+                self.out.reached_at_s[k] = t_s;
+            }
+            let reached = self.out.reached_at_s[k];
+            if !reached.is_nan() && t_s - reached >= spec.idle_s {
+                self.out.phase += 1;
+            }
+        }
+        if self.out.phase == n {
+            self.out.outcome = Outcome::Success;
+        } else if p_tray.z < self.params.fall_z_m {
+            self.out.outcome = Outcome::TrayFell;
+        } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
+            self.out.outcome = Outcome::LeftWorkspace;
+        } else if t_s - t0 > self.params.time_limit_s {
+            self.out.outcome = Outcome::TimeLimit;
+        }
+        self.write_target(self.out.phase.min(n - 1), &q_tray);
+        &self.out
+    }
+
+    fn write_target(&mut self, k: usize, q_tray: &UnitQuaternion<f64>) {
+        let spec = self.params.targets[k];
+        let x = &mut self.out.x_des;
+        *x = [0.0; 19];
+        x[0..3].copy_from_slice(&spec.ee);
+        x[3] = 1.0; // flat tray, identity quaternion (w x y z)
+        x[7..10].copy_from_slice(&spec.tray);
+        // Desired tray angular velocity: the orientation error log(q_des * q_tray^-1), q_des = I.
+        let w = q_tray.inverse().scaled_axis();
+        x[13..16].copy_from_slice(w.as_slice());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(p_tray: [f64; 3]) -> [f64; 19] {
+        let mut x = [0.0; 19];
+        x[0..3].copy_from_slice(&[0.55, 0.0, 0.45]);
+        x[3] = 1.0;
+        x[7..10].copy_from_slice(&p_tray);
+        x
+    }
+
+    #[test]
+    fn walks_table_one_with_idle_times() {
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        assert_eq!(s.output().x_des[0..3], [0.45, 0.0, 0.47]);
+        assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.485]);
+        s.update(0.0, &state([0.7, 0.0, 0.485]));
+        assert_eq!(s.output().phase, 0);
+        // 4.9 cm away counts as reached; the 0.5 s idle then runs.
+        s.update(1.0, &state([0.499, 0.0, 0.485]));
+        assert_eq!(s.output().reached_at_s[0], 1.0);
+        s.update(1.4, &state([0.6, 0.0, 0.485])); // leaving the ball does not restart the timer
+        assert_eq!(s.output().phase, 0);
+        s.update(1.5, &state([0.6, 0.0, 0.485]));
+        assert_eq!(s.output().phase, 1);
+        assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.60]);
+        s.update(2.0, &state([0.45, 0.0, 0.59]));
+        s.update(4.99, &state([0.45, 0.0, 0.59]));
+        assert_eq!(s.output().phase, 1, "3 s idle at the second target");
+        s.update(5.0, &state([0.45, 0.0, 0.59]));
+        assert_eq!(s.output().phase, 2);
+        assert_eq!(s.output().x_des[0..3], [0.6, 0.0, 0.47]);
+        assert_eq!(s.output().outcome, Outcome::Running);
+        s.update(6.0, &state([0.69, 0.0, 0.49]));
+        assert_eq!(s.output().outcome, Outcome::Success);
+        assert_eq!(s.output().reached_at_s[2], 6.0);
+    }
+
+    #[test]
+    fn failures_end_the_run() {
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.update(0.0, &state([0.7, 0.0, 0.485]));
+        s.update(0.1, &state([0.7, 0.0, 0.2]));
+        assert_eq!(s.output().outcome, Outcome::TrayFell);
+        // The outcome is final.
+        s.update(0.2, &state([0.45, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::TrayFell);
+
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.update(0.0, &state([1.5, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::LeftWorkspace);
+
+        let mut s = TaskSequencer::new(TaskParams { time_limit_s: 1.0, ..Default::default() }).unwrap();
+        s.update(10.0, &state([0.7, 0.0, 0.485]));
+        s.update(11.001, &state([0.7, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::TimeLimit);
+
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        let mut x = state([0.7, 0.0, 0.485]);
+        x[12] = f64::NAN;
+        s.update(0.0, &x);
+        assert_eq!(s.output().outcome, Outcome::BadState);
+    }
+
+    #[test]
+    fn tray_angular_velocity_target_undoes_the_tilt() {
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1);
+        let mut x = state([0.7, 0.0, 0.485]);
+        x[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        let w = Vector3::from_column_slice(&s.update(0.0, &x).x_des[13..16]);
+        assert!((w - Vector3::new(-0.1, 0.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let mut p = TaskParams::default();
+        p.targets[1].idle_s = -1.0;
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets[1].idle_s");
+        let p = TaskParams { threshold_m: f64::NAN, ..Default::default() };
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "threshold_m");
+        let p = TaskParams { targets: vec![], ..Default::default() };
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets");
+    }
+}

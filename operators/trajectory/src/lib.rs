@@ -1,1 +1,22 @@
-//! palmflow-trajectory (under construction)
+//! End-effector trajectories for the OSC, built from C3 plans.
+//!
+//! A C3 plan gives, at knot times `t_i = t_state + tau_bar + i * dt` (`tau_bar` the filtered solve
+//! time, `i = 0..N-1`), the planned EE position `p_i` (x[0..3]), velocity `v_i` (x[10..13]) and the
+//! force `u_i` the arm applies to the EE. This crate turns that into an [`EeTrajectory`]: a
+//! piecewise **cubic Hermite** curve through `(t_i, p_i, v_i)` — so the OSC gets a position, a
+//! velocity and an acceleration consistent with the plan — and a first-order hold of the force.
+//!
+//! [`TrajectoryGenerator`] does the bookkeeping a real robot needs:
+//! - knot times are shifted by the filtered solve time (paper section V-C);
+//! - a new plan starts from the commanded position, velocity and force of the old one at the
+//!   switch time, so there is never a jump in the command;
+//! - when the newest plan is older than `max_plan_age_s` it holds the last commanded position with
+//!   zero velocity and zero force feed-forward, and resumes when plans return.
+//!
+//! Everything is fixed-size: no allocation per tick or per plan.
+
+mod generator;
+mod hermite;
+
+pub use generator::{PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+pub use hermite::{EeSample, EeTrajectory, MAX_KNOTS, TrajectoryError};
