@@ -6,8 +6,10 @@
 //! delayed 10 Hz pose measurements into a pose and a velocity at the present. (The paper's authors
 //! fed C3 a tray velocity of zero; this estimates it.)
 
+mod ee;
 mod tray_filter;
 
+pub use ee::{EeKinematics, EeState};
 pub use tray_filter::{FilterParamError, MeasurementStatus, TrayEstimate, TrayFilter, TrayFilterParams};
 
 /// Index ranges of the LCS state.
