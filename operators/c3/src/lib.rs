@@ -1,1 +1,14 @@
-//! palmflow-c3 (under construction)
+//! palmflow-c3: C3 (complementary consensus control, Aydinoglu et al.) contact-implicit MPC for
+//! the palm/tray task of "Dynamic On-Palm Manipulation via Controlled Sliding".
+//!
+//! (crate doc completed below as modules land)
+
+pub mod dynamics;
+pub mod error;
+pub mod geometry;
+pub mod lcs;
+pub mod scene;
+
+pub use error::C3Error;
+pub use lcs::{Lcs, LcsFactory};
+pub use scene::{Scene, SceneKind};
