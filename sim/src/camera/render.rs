@@ -1,0 +1,479 @@
+//! The ray-casting renderer.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use super::geometry::{self, Face, Hit};
+use super::scene::{CameraParams, SceneParams};
+use super::{CameraError, tag36h11};
+
+/// An 8-bit grayscale image, row-major, `data[v * width + u]` is pixel (column u, row v).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MonoImage {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// `width * height` gray levels.
+    pub data: Vec<u8>,
+}
+
+impl MonoImage {
+    /// A black image of the given size.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, data: vec![0; width as usize * height as usize] }
+    }
+}
+
+/// A tag ready for texture lookups on the plate top.
+#[derive(Debug, Clone)]
+struct TagTexture {
+    c: [f64; 2],
+    eu: [f64; 2],
+    ev: [f64; 2],
+    /// Cells per metre (8 / size).
+    inv_cell: f64,
+    /// `bit row * 10 + col` set where white.
+    cells: u128,
+}
+
+/// A rigid change of frame applied to camera rays: `d_obj = m d_c`, origin `o` (camera centre in
+/// the object's frame).
+#[derive(Debug, Clone, Copy, Default)]
+struct RayFrame {
+    m: [[f64; 3]; 3],
+    o: [f64; 3],
+}
+
+impl RayFrame {
+    /// From `x_obj_camera` (the camera's pose in the object's frame).
+    fn new(x_obj_camera: &Isometry3<f64>) -> Self {
+        let r = x_obj_camera.rotation.to_rotation_matrix();
+        let r = r.matrix();
+        let mut m = [[0.0; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = r[(i, j)];
+            }
+        }
+        let t = x_obj_camera.translation.vector;
+        Self { m, o: [t.x, t.y, t.z] }
+    }
+
+    #[inline(always)]
+    fn dir(&self, a: f64, b: f64) -> [f64; 3] {
+        let m = &self.m;
+        [
+            m[0][0] * a + m[0][1] * b + m[0][2],
+            m[1][0] * a + m[1][1] * b + m[1][2],
+            m[2][0] * a + m[2][1] * b + m[2][2],
+        ]
+    }
+}
+
+/// Pixel rectangle (in sample coordinates) outside which an object cannot be seen.
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    u0: f64,
+    u1: f64,
+    v0: f64,
+    v1: f64,
+}
+
+impl Rect {
+    const EMPTY: Rect = Rect { u0: 1.0, u1: 0.0, v0: 1.0, v1: 0.0 };
+
+    #[inline(always)]
+    fn contains(&self, u: f64, v: f64) -> bool {
+        u >= self.u0 && u <= self.u1 && v >= self.v0 && v <= self.v1
+    }
+}
+
+/// What a sample saw: gray level in 0..1 and a surface id (face and material), equal ids
+/// meaning "the same smooth surface".
+type Sample = (f32, u16);
+
+const ID_BACKGROUND: u16 = 0;
+const ID_FLOOR: u16 = 1;
+const ID_SUPPORT: u16 = 16; // + 8 * support + 2 * axis + sign
+const ID_TRAY: u16 = 1024; // + face / material
+const ID_EE: u16 = 1040;
+
+/// Maximum number of supports the renderer's per-frame setup holds (no allocation per frame).
+const MAX_BOXES: usize = 8;
+
+/// Per-frame setup: ray frames of the moving bodies, light in their frames, screen bounds.
+#[derive(Debug, Clone, Copy)]
+struct FrameSetup {
+    world: RayFrame,
+    tray: RayFrame,
+    ee: RayFrame,
+    light_w: [f64; 3],
+    light_tray: [f64; 3],
+    light_ee: [f64; 3],
+    rect_tray: Rect,
+    rect_ee: Rect,
+    rect_boxes: [Rect; MAX_BOXES],
+}
+
+/// The camera: parameters, precomputed scene data and the sample buffers (sized once).
+#[derive(Debug, Clone)]
+pub struct Camera {
+    params: CameraParams,
+    scene: SceneParams,
+    x_w_camera: Isometry3<f64>,
+    tags: Vec<TagTexture>,
+    /// Squared radial band of the plate top that holds tags (cheap rejection).
+    tag_band2: (f64, f64),
+    /// Corner samples, `(width + 1) * (height + 1)`.
+    corner_val: Vec<f32>,
+    corner_id: Vec<u16>,
+}
+
+impl Camera {
+    /// Validates the parameters and sizes all buffers.
+    pub fn new(params: CameraParams, scene: SceneParams) -> Result<Camera, CameraError> {
+        params.validate()?;
+        scene.validate()?;
+        if scene.supports.len() > MAX_BOXES {
+            return Err(CameraError::InvalidParameter {
+                field: "supports",
+                rule: "at most 8 boxes",
+                value: scene.supports.len().to_string(),
+            });
+        }
+        let mut band = (f64::INFINITY, 0.0f64);
+        let tags = scene
+            .tags
+            .iter()
+            .map(|t| {
+                let (eu, ev) = t.axes();
+                let r = t.center_m[0].hypot(t.center_m[1]);
+                let reach = t.size_m * 1.25 * std::f64::consts::FRAC_1_SQRT_2;
+                band.0 = band.0.min((r - reach).max(0.0));
+                band.1 = band.1.max(r + reach);
+                TagTexture {
+                    c: t.center_m,
+                    eu,
+                    ev,
+                    inv_cell: tag36h11::BORDER_WIDTH_CELLS as f64 / t.size_m,
+                    cells: tag36h11::texture(t.id).expect("validated id"),
+                }
+            })
+            .collect();
+        let n = (params.width_px as usize + 1) * (params.height_px as usize + 1);
+        Ok(Camera {
+            x_w_camera: params.x_w_camera(),
+            tags,
+            tag_band2: (band.0 * band.0, band.1 * band.1),
+            corner_val: vec![0.0; n],
+            corner_id: vec![0; n],
+            params,
+            scene,
+        })
+    }
+
+    /// The camera parameters.
+    pub fn params(&self) -> &CameraParams {
+        &self.params
+    }
+
+    /// The scene parameters.
+    pub fn scene(&self) -> &SceneParams {
+        &self.scene
+    }
+
+    /// Pose of the camera frame (x right, y down, z forward) in world.
+    pub fn x_w_camera(&self) -> &Isometry3<f64> {
+        &self.x_w_camera
+    }
+
+    /// A black image of the camera's size, to render into.
+    pub fn new_image(&self) -> MonoImage {
+        MonoImage::new(self.params.width_px, self.params.height_px)
+    }
+
+    /// Pixel coordinates `(u, v)` of a world point, or `None` if it is behind the camera.
+    pub fn project(&self, p_w: &Point3<f64>) -> Option<[f64; 2]> {
+        let p_c = self.x_w_camera.inverse_transform_point(p_w);
+        (p_c.z > 1e-9).then(|| {
+            [
+                self.params.fx_px * p_c.x / p_c.z + self.params.cx_px,
+                self.params.fy_px * p_c.y / p_c.z + self.params.cy_px,
+            ]
+        })
+    }
+
+    /// Screen bounds of the local box `|p| <= h` of a body at `x_w_body`.
+    fn rect(&self, x_w_body: &Isometry3<f64>, center: [f64; 3], h: [f64; 3]) -> Rect {
+        let (w, hgt) = (self.params.width_px as f64, self.params.height_px as f64);
+        let mut r = Rect { u0: f64::INFINITY, u1: f64::NEG_INFINITY, v0: f64::INFINITY, v1: f64::NEG_INFINITY };
+        for k in 0..8 {
+            let s = |bit: usize| if k & (1 << bit) != 0 { 1.0 } else { -1.0 };
+            let p = Point3::new(center[0] + s(0) * h[0], center[1] + s(1) * h[1], center[2] + s(2) * h[2]);
+            match self.project(&(x_w_body * p)) {
+                Some([u, v]) if u.is_finite() && v.is_finite() => {
+                    r.u0 = r.u0.min(u);
+                    r.u1 = r.u1.max(u);
+                    r.v0 = r.v0.min(v);
+                    r.v1 = r.v1.max(v);
+                }
+                // A corner behind the camera: the body may be anywhere in the image.
+                _ => return Rect { u0: f64::NEG_INFINITY, u1: f64::INFINITY, v0: f64::NEG_INFINITY, v1: f64::INFINITY },
+            }
+        }
+        let margin = 1.0;
+        r.u0 -= margin;
+        r.v0 -= margin;
+        r.u1 += margin;
+        r.v1 += margin;
+        if r.u1 < -1.0 || r.v1 < -1.0 || r.u0 > w + 1.0 || r.v0 > hgt + 1.0 {
+            return Rect::EMPTY;
+        }
+        r
+    }
+
+    fn setup(&self, x_w_tray: &Isometry3<f64>, x_w_ee: &Isometry3<f64>) -> FrameSetup {
+        let s = &self.scene;
+        let l = Vector3::from(s.light_dir).normalize();
+        let to3 = |v: Vector3<f64>| [v.x, v.y, v.z];
+        let mut rect_boxes = [Rect::EMPTY; MAX_BOXES];
+        for (r, b) in rect_boxes.iter_mut().zip(&s.supports) {
+            *r = self.rect(&Isometry3::identity(), b.center_m, b.half_extents_m);
+        }
+        let ht = 0.5 * s.tray_height_m;
+        let he = 0.5 * s.ee_thickness_m;
+        FrameSetup {
+            world: RayFrame::new(&self.x_w_camera),
+            tray: RayFrame::new(&(x_w_tray.inverse() * self.x_w_camera)),
+            ee: RayFrame::new(&(x_w_ee.inverse() * self.x_w_camera)),
+            light_w: to3(l),
+            light_tray: to3(x_w_tray.rotation.inverse_transform_vector(&l)),
+            light_ee: to3(x_w_ee.rotation.inverse_transform_vector(&l)),
+            rect_tray: self.rect(x_w_tray, [0.0; 3], [s.tray_radius_m, s.tray_radius_m, ht]),
+            rect_ee: self.rect(x_w_ee, [0.0; 3], [s.ee_radius_m, s.ee_radius_m, he]),
+            rect_boxes,
+        }
+    }
+
+    /// Albedo and surface id of the plate top at tray-frame `(x, y)`.
+    #[inline]
+    fn plate_texture(&self, x: f64, y: f64) -> (f64, u16) {
+        let s = &self.scene;
+        let r2 = x * x + y * y;
+        if r2 >= self.tag_band2.0 && r2 <= self.tag_band2.1 {
+            for tag in &self.tags {
+                let (dx, dy) = (x - tag.c[0], y - tag.c[1]);
+                let a = (dx * tag.eu[0] + dy * tag.eu[1]) * tag.inv_cell + 5.0;
+                if !(0.0..10.0).contains(&a) {
+                    continue;
+                }
+                let b = (dx * tag.ev[0] + dy * tag.ev[1]) * tag.inv_cell + 5.0;
+                if !(0.0..10.0).contains(&b) {
+                    continue;
+                }
+                let bit = b as usize * 10 + a as usize;
+                return if tag.cells & (1u128 << bit) != 0 {
+                    (s.albedo_tag_white, ID_TRAY + 1)
+                } else {
+                    (s.albedo_tag_black, ID_TRAY + 2)
+                };
+            }
+        }
+        (s.albedo_tray, ID_TRAY)
+    }
+
+    /// Casts the ray of sample position `(u, v)` (pixel coordinates).
+    #[inline]
+    fn sample(&self, f: &FrameSetup, u: f64, v: f64) -> Sample {
+        let p = &self.params;
+        let s = &self.scene;
+        let a = (u - p.cx_px) / p.fx_px;
+        let b = (v - p.cy_px) / p.fy_px;
+        let shade = |albedo: f64, ndotl: f64| (albedo * (s.ambient + s.diffuse * ndotl.max(0.0))) as f32;
+
+        // (t, what): what = 0 floor, 1 + i box i, 100 tray, 200 ee.
+        let dw = f.world.dir(a, b);
+        let ow = &f.world.o;
+        let mut best_t = f64::INFINITY;
+        let mut best: Option<(u16, Hit)> = None;
+        if dw[2] != 0.0 {
+            let t = (s.floor_z_m - ow[2]) / dw[2];
+            if t > 0.0 {
+                best_t = t;
+                best = Some((0, Hit { t, face: Face::Top, x: 0.0, y: 0.0 }));
+            }
+        }
+        for (i, (bx, r)) in s.supports.iter().zip(&f.rect_boxes).enumerate() {
+            if r.contains(u, v)
+                && let Some(h) = geometry::aabb(ow, &dw, &bx.center_m, &bx.half_extents_m)
+                && h.t < best_t
+            {
+                best_t = h.t;
+                best = Some((1 + i as u16, h));
+            }
+        }
+        if f.rect_tray.contains(u, v) {
+            let d = f.tray.dir(a, b);
+            let z0 = -0.5 * s.tray_height_m;
+            if let Some(h) = geometry::tray(
+                &f.tray.o,
+                &d,
+                s.tray_radius_m,
+                s.tray_radius_m - s.tray_rim_thickness_m,
+                z0,
+                z0 + s.tray_plate_thickness_m,
+                -z0,
+            ) && h.t < best_t
+            {
+                best_t = h.t;
+                best = Some((100, h));
+            }
+        }
+        if f.rect_ee.contains(u, v) {
+            let d = f.ee.dir(a, b);
+            let he = 0.5 * s.ee_thickness_m;
+            if let Some(h) = geometry::cylinder(&f.ee.o, &d, s.ee_radius_m, -he, he)
+                && h.t < best_t
+            {
+                best = Some((200, h));
+            }
+        }
+        let Some((what, h)) = best else {
+            return (s.background as f32, ID_BACKGROUND);
+        };
+        match what {
+            0 => (shade(s.albedo_floor, f.light_w[2]), ID_FLOOR),
+            100 | 200 => {
+                let (l, radius, id0) = if what == 100 {
+                    (&f.light_tray, s.tray_radius_m, ID_TRAY)
+                } else {
+                    (&f.light_ee, s.ee_radius_m, ID_EE)
+                };
+                match h.face {
+                    Face::Top if what == 100 => {
+                        let (albedo, id) = self.plate_texture(h.x, h.y);
+                        (shade(albedo, l[2]), id)
+                    }
+                    Face::Top => (shade(s.albedo_ee, l[2]), id0),
+                    Face::RimTop => (shade(s.albedo_tray, l[2]), id0 + 3),
+                    Face::Bottom => (shade(if what == 100 { s.albedo_tray } else { s.albedo_ee }, -l[2]), id0 + 4),
+                    Face::OuterWall | Face::InnerWall => {
+                        let sign = if h.face == Face::OuterWall { 1.0 } else { -1.0 };
+                        let r = if h.face == Face::OuterWall { radius } else { radius - s.tray_rim_thickness_m };
+                        let ndotl = sign * (h.x * l[0] + h.y * l[1]) / r;
+                        let albedo = if what == 100 { s.albedo_tray } else { s.albedo_ee };
+                        (shade(albedo, ndotl), id0 + if h.face == Face::OuterWall { 5 } else { 6 })
+                    }
+                    Face::BoxFace(..) => unreachable!("cylinders have no box faces"),
+                }
+            }
+            i => {
+                let Face::BoxFace(axis, positive) = h.face else {
+                    unreachable!("boxes have box faces only")
+                };
+                let sign = if positive { 1.0 } else { -1.0 };
+                let id = ID_SUPPORT + 8 * (i - 1) + 2 * axis as u16 + positive as u16;
+                (shade(s.albedo_support, sign * f.light_w[axis as usize]), id)
+            }
+        }
+    }
+
+    /// Renders the scene with the tray at `x_w_tray` and the EE disk at `x_w_ee` into `out`.
+    /// `frame_index` seeds the pixel noise (with [`CameraParams::seed`]). Allocates nothing.
+    pub fn render(
+        &mut self,
+        x_w_tray: &Isometry3<f64>,
+        x_w_ee: &Isometry3<f64>,
+        frame_index: u64,
+        out: &mut MonoImage,
+    ) -> Result<(), CameraError> {
+        let (w, h) = (self.params.width_px, self.params.height_px);
+        if out.width != w || out.height != h || out.data.len() != w as usize * h as usize {
+            return Err(CameraError::ImageSize { expected_w: w, expected_h: h, found_w: out.width, found_h: out.height });
+        }
+        let f = self.setup(x_w_tray, x_w_ee);
+        let (w, h) = (w as usize, h as usize);
+        let stride = w + 1;
+
+        // Pass 1: the pixel-corner grid.
+        let mut vals = std::mem::take(&mut self.corner_val);
+        let mut ids = std::mem::take(&mut self.corner_id);
+        for j in 0..=h {
+            let v = j as f64 - 0.5;
+            for i in 0..=w {
+                let (val, id) = self.sample(&f, i as f64 - 0.5, v);
+                vals[j * stride + i] = val;
+                ids[j * stride + i] = id;
+            }
+        }
+
+        // Pass 2: pixels, supersampling where the corners disagree; then noise.
+        let n = self.params.aa_samples_per_axis as usize;
+        let inv_n = 1.0 / n as f64;
+        let inv_nn = 1.0 / (n * n) as f32;
+        let sigma = self.params.noise_std as f32;
+        let mut rng = SplitMix64::new(self.params.seed ^ frame_index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        for j in 0..h {
+            for i in 0..w {
+                let k = j * stride + i;
+                let id = ids[k];
+                let mean = if ids[k + 1] == id && ids[k + stride] == id && ids[k + stride + 1] == id {
+                    0.25 * (vals[k] + vals[k + 1] + vals[k + stride] + vals[k + stride + 1])
+                } else {
+                    let mut acc = 0.0f32;
+                    for sj in 0..n {
+                        let v = j as f64 - 0.5 + (sj as f64 + 0.5) * inv_n;
+                        for si in 0..n {
+                            let u = i as f64 - 0.5 + (si as f64 + 0.5) * inv_n;
+                            acc += self.sample(&f, u, v).0;
+                        }
+                    }
+                    acc * inv_nn
+                };
+                let noise = if sigma > 0.0 { sigma * rng.gaussian() } else { 0.0 };
+                out.data[j * w + i] = (mean * 255.0 + noise).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        self.corner_val = vals;
+        self.corner_id = ids;
+        Ok(())
+    }
+}
+
+/// Renders the scene (tray at `x_w_tray`, EE disk at `x_w_ee`) as `camera` sees it into the
+/// preallocated `out` (size `width_px x height_px`, see [`Camera::new_image`]). Allocates nothing.
+pub fn render_scene(
+    camera: &mut Camera,
+    x_w_tray: &Isometry3<f64>,
+    x_w_ee: &Isometry3<f64>,
+    frame_index: u64,
+    out: &mut MonoImage,
+) -> Result<(), CameraError> {
+    camera.render(x_w_tray, x_w_ee, frame_index, out)
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a small seeded generator for the pixel noise.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Approximately standard normal: the Irwin-Hall sum of four 16-bit uniforms, centred and
+    /// scaled to unit variance (tails end at +-3.46).
+    fn gaussian(&mut self) -> f32 {
+        let r = self.next();
+        let sum: u32 = (0..4).map(|k| ((r >> (16 * k)) & 0xFFFF) as u32).sum();
+        let u = sum as f32 / 65536.0; // sum of 4 uniforms in [0, 1)
+        (u - 2.0) * 3.0f32.sqrt()
+    }
+}
