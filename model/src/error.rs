@@ -137,9 +137,9 @@ pub enum ModelError {
 
     /// A revolute or prismatic joint has no `<limit>` or misses an attribute of it.
     #[error(
-        "<joint name=\"{joint}\"> of type {joint_type} has no <limit {attribute}=...>; revolute \
-         and prismatic joints need lower, upper, effort and velocity limits (urdf-rs would \
-         silently use 0)"
+        "<joint name=\"{joint}\"> of type {joint_type} has {}; revolute and prismatic joints \
+         need <limit lower=... upper=... effort=... velocity=...> (urdf-rs would silently use 0)",
+        missing_limit(attribute)
     )]
     MissingLimit {
         /// The joint.
@@ -190,4 +190,12 @@ pub enum ModelError {
         /// The value given.
         value: f64,
     },
+}
+
+fn missing_limit(attribute: &str) -> String {
+    if attribute == "<limit>" {
+        "no <limit> element".to_string()
+    } else {
+        format!("a <limit> without its {attribute} attribute")
+    }
 }

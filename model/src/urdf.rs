@@ -80,8 +80,20 @@ fn scan(xml_text: &str) -> Result<RawTree, ModelError> {
                     name: String::new(),
                     problem: "has no name attribute".into(),
                 })?;
-                let has_inertial =
-                    child(e, "inertial").is_some_and(|i| child(i, "mass").is_some() && child(i, "inertia").is_some());
+                let inertial = child(e, "inertial");
+                if let Some(i) = inertial {
+                    for part in ["mass", "inertia"] {
+                        if child(i, part).is_none() {
+                            return Err(ModelError::BadInertia {
+                                link: name.to_string(),
+                                problem: format!(
+                                    "has no <{part}>; expected both <mass value=...> and <inertia ixx=... izz=...>"
+                                ),
+                            });
+                        }
+                    }
+                }
+                let has_inertial = inertial.is_some();
                 if links.insert(name.to_string(), RawLink { has_inertial }).is_some() {
                     return Err(ModelError::DuplicateName { element: "link", name: name.to_string() });
                 }
@@ -180,12 +192,19 @@ fn link_inertia(link: &urdf_rs::Link, moving: bool) -> Result<Inertia, ModelErro
     let name = &link.name;
     let i = &link.inertial;
     let bad = |problem: String| ModelError::BadInertia { link: name.clone(), problem };
-    check_finite("inertial", name, "<origin xyz>", &i.origin.xyz.0)?;
-    check_finite("inertial", name, "<origin rpy>", &i.origin.rpy.0)?;
+    let finite = |what: &str, values: &[f64]| {
+        if values.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(bad(format!("{what} {values:?} is not finite; expected finite numbers")))
+        }
+    };
+    finite("<origin xyz>", &i.origin.xyz.0)?;
+    finite("<origin rpy>", &i.origin.rpy.0)?;
     let t = &i.inertia;
     let entries = [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
-    check_finite("inertial", name, "<inertia>", &entries)?;
-    check_finite("inertial", name, "<mass>", &[i.mass.value])?;
+    finite("<inertia>", &entries)?;
+    finite("<mass>", &[i.mass.value])?;
     let mass = i.mass.value;
     if moving && mass <= 0.0 {
         return Err(bad(format!("mass is {mass} kg; a moving link needs a mass > 0")));
