@@ -1,7 +1,7 @@
 //! palmflow-osc: the 1 kHz operational space controller (OSC) of the paper (eq. 13-16).
 //!
-//! Each cycle solves, over joint accelerations `qdd` (7), joint torques `u` (7) and the EE force
-//! `lambda` (3, the force the EE exerts on the environment, world frame):
+//! Each cycle ([`Osc::tick`]) solves, over joint accelerations `qdd` (7), joint torques `u` (7)
+//! and the EE force `lambda` (3, the force the EE exerts on the environment, world frame):
 //!
 //! ```text
 //! min  ||lambda - lambda_des||^2_{W_lambda} + sum_i ||J_i qdd + Jdot_i v - ydd_cmd,i||^2_{W_i}
@@ -10,16 +10,34 @@
 //! ydd_cmd,i = ydd_des,i + Kp_i (y_des,i - y_i) + Kd_i (ydot_des,i - ydot_i)
 //! ```
 //!
-//! See [`qp`] for the problem and its sign convention, [`dense`] for the exact fast solver and
-//! [`clarabel_backend`] for the interior-point oracle.
+//! with the objectives i: EE position (the origin of the `ee_disk` frame, tracking an
+//! [`EeTrajectory`], command clamped to an acceleration bound), EE orientation (flat: identity
+//! quaternion, zero angular velocity), one joint held at a fixed angle (joint 2 at 1.6 rad,
+//! elbow down), and the EE force `lambda_des` from the trajectory (switchable off,
+//! [`ForceObjective::enabled`]). The command is `u`, or `u - g(q)` on hardware (the Franka adds
+//! gravity). Without a valid, unexpired trajectory the OSC holds the EE position latched when
+//! entering hold, with zero force. A failed QP never reaches the robot: the previous command is
+//! repeated and the failure counted ([`OscDiagnostics`]).
+//!
+//! See [`qp`] for the QP data and its sign convention, [`dense`] for the exact fast solver
+//! (dynamics eliminated, active-set loop on the torque box) and [`clarabel_backend`] for the
+//! interior-point oracle and alternative backend.
 
 // Index loops mirror the linear algebra (rows, columns, working sets) more clearly than iterators.
 #![allow(clippy::needless_range_loop)]
 
 pub mod clarabel_backend;
+pub mod controller;
 pub mod dense;
+pub mod error;
+pub mod params;
 pub mod qp;
+pub mod trajectory;
 
 pub use clarabel_backend::{ClarabelAccuracy, ClarabelSolver};
+pub use controller::{JointState, Osc, OscDiagnostics, OscOutput, OscStatus, ReferenceMode};
 pub use dense::DenseSolver;
+pub use error::OscError;
+pub use params::{ForceObjective, JointObjective, OscParams, SolverKind, TaskGains};
 pub use qp::{BoundState, Matrix3x7, Matrix7, NF, NV, OscQp, QpSolution, QpStatus, Vector7};
+pub use trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};
