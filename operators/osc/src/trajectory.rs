@@ -205,17 +205,15 @@ impl EeTrajectory {
         let (p0, p1) = (v3(&self.p[k]), v3(&self.p[k + 1]));
         let (m0, m1) = (v3(&self.v[k]) * h, v3(&self.v[k + 1]) * h);
         let (s2, s3) = (s * s, s * s * s);
-        // Cubic Hermite basis and its first two derivatives in s.
-        let b = [2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2];
-        let db = [6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, -6.0 * s2 + 6.0 * s, 3.0 * s2 - 2.0 * s];
-        let ddb = [12.0 * s - 6.0, 6.0 * s - 4.0, 6.0 - 12.0 * s, 6.0 * s - 2.0];
-        let comb = |w: &[f64; 4]| p0 * w[0] + m0 * w[1] + p1 * w[2] + m1 * w[3];
-        EeSample {
-            p: comb(&b),
-            v: comb(&db) / h,
-            a: comb(&ddb) / (h * h),
-            f: v3(&self.f[k]) * (1.0 - s) + v3(&self.f[k + 1]) * s,
-        }
+        // Cubic Hermite in the form p0 + (p1 - p0) b_p + m0 b_m0 + m1 b_m1 (exact for constant
+        // data), and its first two derivatives in s.
+        let d = p1 - p0;
+        let b = [-2.0 * s3 + 3.0 * s2, s3 - 2.0 * s2 + s, s3 - s2];
+        let db = [-6.0 * s2 + 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s];
+        let ddb = [6.0 - 12.0 * s, 6.0 * s - 4.0, 6.0 * s - 2.0];
+        let comb = |w: &[f64; 3]| d * w[0] + m0 * w[1] + m1 * w[2];
+        let (f0, f1) = (v3(&self.f[k]), v3(&self.f[k + 1]));
+        EeSample { p: p0 + comb(&b), v: comb(&db) / h, a: comb(&ddb) / (h * h), f: f0 + (f1 - f0) * s }
     }
 }
 

@@ -1,0 +1,283 @@
+//! Bad input and failures: trajectory rejection, QP failure and bad-state fallbacks, torque
+//! limits binding in closed loop, hardware gravity removal, parameter validation.
+
+mod common;
+
+use common::{AbaPlant, DT_S, Q_INIT, model_path, panda_with_disk};
+use nalgebra::Vector3;
+use palmflow_model::{Data, Model, gravity};
+use palmflow_osc::{
+    BoundState, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory, NV, Osc, OscError, OscParams, OscStatus, ReferenceMode,
+    TrajectoryError,
+};
+
+const TARGET: [f64; 3] = [0.55, 0.0, 0.45];
+
+#[test]
+fn invalid_trajectories_are_rejected_counted_and_the_last_valid_one_kept() {
+    let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
+    let mut plant = AbaPlant::new(Q_INIT);
+    let good = EeTrajectory::constant(TARGET, [0.0, 0.0, 3.0], 0.0, 10.0).unwrap();
+    let out = *osc.tick(&plant.state, 0.0, Some(&good));
+    assert_eq!(out.diagnostics.trajectories_accepted, 1);
+    assert_eq!(out.diagnostics.mode, ReferenceMode::Track);
+    plant.step(&out.tau, Vector3::zeros(), DT_S);
+
+    let mut nan = EeTrajectory::constant([0.4, 0.1, 0.5], [0.0; 3], 0.0, 10.0).unwrap();
+    nan.p[1][2] = f64::NAN;
+    let mut disordered = EeTrajectory::constant([0.4, 0.1, 0.5], [0.0; 3], 0.0, 10.0).unwrap();
+    disordered.t_s[1] = -1.0;
+    let mut empty = disordered;
+    empty.n = 0;
+    let mut too_long = disordered;
+    too_long.n = EE_TRAJECTORY_MAX_KNOTS + 1;
+    let bad = [
+        (nan, TrajectoryError::NonFinite { knot: 1, field: "p" }),
+        (disordered, TrajectoryError::NonMonotonicTime { knot: 1, t_s: -1.0, t_prev_s: 0.0 }),
+        (empty, TrajectoryError::KnotCount { found: 0, max: EE_TRAJECTORY_MAX_KNOTS }),
+        (too_long, TrajectoryError::KnotCount { found: 33, max: EE_TRAJECTORY_MAX_KNOTS }),
+    ];
+    for (i, (tr, why)) in bad.iter().enumerate() {
+        let t = (i + 1) as f64 * DT_S;
+        let out = *osc.tick(&plant.state, t, Some(tr));
+        let d = out.diagnostics;
+        assert_eq!(out.status, OscStatus::Solved);
+        assert_eq!(d.trajectories_rejected, i as u64 + 1);
+        assert_eq!(d.trajectories_accepted, 1);
+        assert_eq!(d.last_rejection, Some(*why));
+        // Still tracking the last valid trajectory, with its force.
+        assert_eq!(d.mode, ReferenceMode::Track);
+        assert_eq!(d.p_des_w_ee, TARGET);
+        assert_eq!(d.lambda_des, [0.0, 0.0, 3.0]);
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+    assert_eq!(osc.trajectory(), Some(&good));
+    // The error messages say what was expected.
+    let msg = TrajectoryError::NonMonotonicTime { knot: 1, t_s: -1.0, t_prev_s: 0.0 }.to_string();
+    assert!(msg.contains("strictly increase"), "{msg}");
+}
+
+#[test]
+fn a_failed_qp_or_bad_state_resends_the_previous_command() {
+    let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
+    let mut plant = AbaPlant::new(Q_INIT);
+    let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 10.0).unwrap();
+    let mut prev = [0.0; NV];
+    for k in 0..100 {
+        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        assert_eq!(out.status, OscStatus::Solved);
+        prev = out.tau;
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+    // A finite but absurd velocity overflows the Coriolis terms: the QP data is not finite.
+    let mut wild = plant.state;
+    wild.v[3] = 1e200;
+    let out = *osc.tick(&wild, 0.1, None);
+    assert_eq!(out.status, OscStatus::QpFailed);
+    assert!(!out.diagnostics.qp_status.is_usable(), "{:?}", out.diagnostics.qp_status);
+    assert_eq!(out.diagnostics.qp_failures, 1);
+    assert_eq!(out.tau, prev, "the previous command is sent");
+    // A NaN joint state.
+    let mut nan = plant.state;
+    nan.q[2] = f64::NAN;
+    let out = *osc.tick(&nan, 0.101, None);
+    assert_eq!(out.status, OscStatus::BadState);
+    assert_eq!(out.diagnostics.bad_states, 1);
+    assert_eq!(out.tau, prev);
+    // A NaN time.
+    let out = *osc.tick(&plant.state, f64::NAN, None);
+    assert_eq!(out.status, OscStatus::BadState);
+    assert_eq!(out.diagnostics.bad_states, 2);
+    // Recovery.
+    let out = *osc.tick(&plant.state, 0.102, None);
+    assert_eq!(out.status, OscStatus::Solved);
+    assert_eq!(out.diagnostics.qp_failures, 1);
+}
+
+#[test]
+fn before_any_command_the_fallback_is_gravity_compensation() {
+    let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
+    let mut s = AbaPlant::new(Q_INIT).state;
+    s.v[3] = 1e200;
+    let out = *osc.tick(&s, 0.0, None);
+    assert_eq!(out.status, OscStatus::QpFailed);
+    let model = panda_with_disk();
+    let mut data = Data::new(&model);
+    let g = gravity(&model, &mut data, &Q_INIT).unwrap();
+    for i in 0..NV {
+        let lim = osc.params().torque_limit_nm[i];
+        assert!((out.tau[i] - g[i].clamp(-lim, lim)).abs() < 1e-12);
+    }
+    // On hardware (the robot compensates gravity itself) it is zero torque.
+    let hw = OscParams { hardware: true, ..OscParams::default() };
+    let mut osc = Osc::new(panda_with_disk(), hw).unwrap();
+    assert_eq!(osc.tick(&s, 0.0, None).tau, [0.0; NV]);
+}
+
+#[test]
+fn torque_limits_bind_and_are_respected_every_cycle() {
+    // Tight limits and a 20 cm step: the QP runs into its bounds, yet never exceeds them, and
+    // the arm still gets there.
+    let mut params = OscParams::default();
+    params.torque_limit_nm = [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0];
+    let limits = params.torque_limit_nm;
+    let mut osc = Osc::new(panda_with_disk(), params).unwrap();
+    let mut plant = AbaPlant::new(Q_INIT);
+    let goal = [0.45, 0.15, 0.55];
+    let tr = EeTrajectory::constant(goal, [0.0; 3], 0.0, 100.0).unwrap();
+    let (mut ticks_active, mut max_active) = (0, 0);
+    for k in 0..4000 {
+        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        assert_eq!(out.status, OscStatus::Solved, "tick {k}");
+        let n_active = out.diagnostics.active_limits.iter().filter(|b| **b != BoundState::Free).count();
+        ticks_active += (n_active > 0) as usize;
+        max_active = max_active.max(n_active);
+        for i in 0..NV {
+            assert!(out.tau[i].abs() <= limits[i] + 1e-9, "tick {k}: tau[{i}] = {}", out.tau[i]);
+            match out.diagnostics.active_limits[i] {
+                BoundState::Upper => assert!((out.tau[i] - limits[i]).abs() < 1e-9),
+                BoundState::Lower => assert!((out.tau[i] + limits[i]).abs() < 1e-9),
+                BoundState::Free => {}
+            }
+        }
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+    let err = (Vector3::from(goal) - plant.p_w_ee()).norm();
+    eprintln!(
+        "limits: {ticks_active} ticks with active limits (max {max_active} joints), final error {:.3} mm",
+        err * 1e3
+    );
+    assert!(ticks_active >= 20, "the limits should bind: {ticks_active} ticks");
+    assert!(err < 1e-3, "final error {err}");
+}
+
+#[test]
+fn hardware_mode_removes_gravity_from_the_command() {
+    let hw = OscParams { hardware: true, ..OscParams::default() };
+    let mut osc = Osc::new(panda_with_disk(), hw).unwrap();
+    let model = panda_with_disk();
+    let mut data = Data::new(&model);
+    let mut plant = AbaPlant::new(Q_INIT);
+    let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 100.0).unwrap();
+    for k in 0..2000 {
+        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        let g = gravity(&model, &mut data, &plant.state.q).unwrap().clone();
+        let u = osc.last_qp_torque();
+        let mut applied = [0.0; NV];
+        for i in 0..NV {
+            assert!((out.tau[i] + g[i] - u[i]).abs() < 1e-9);
+            applied[i] = out.tau[i] + g[i]; // what the Franka applies
+        }
+        plant.step(&applied, Vector3::zeros(), DT_S);
+    }
+    assert!((Vector3::from(TARGET) - plant.p_w_ee()).norm() < 1e-3);
+}
+
+#[test]
+fn parameters_are_validated_and_unknown_fields_rejected() {
+    let ok = OscParams::default();
+    ok.validate().unwrap();
+    let bad_cases: Vec<(OscParams, &str)> = vec![
+        (
+            {
+                let mut p = ok.clone();
+                p.position.kp_per_s2[1] = f64::NAN;
+                p
+            },
+            "position.kp_per_s2",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.orientation.kd_per_s[0] = -1.0;
+                p
+            },
+            "orientation.kd_per_s",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.joint.joint_index = 7;
+                p
+            },
+            "joint.joint_index",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.force.weight[2] = 0.0;
+                p
+            },
+            "force.weight",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.torque_limit_nm[4] = 0.0;
+                p
+            },
+            "torque_limit_nm",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.acceleration_regularization = 0.0;
+                p
+            },
+            "acceleration_regularization",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.ee_acceleration_limit_m_per_s2 = f64::INFINITY;
+                p
+            },
+            "ee_acceleration_limit_m_per_s2",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.reflected_inertia_kg_m2 = Some([-0.1; NV]);
+                p
+            },
+            "reflected_inertia_kg_m2",
+        ),
+        (
+            {
+                let mut p = ok.clone();
+                p.dense_max_iterations = 0;
+                p
+            },
+            "dense_max_iterations",
+        ),
+    ];
+    for (p, field) in bad_cases {
+        match p.validate() {
+            Err(OscError::Param { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{field}: expected a parameter error, got {other:?}"),
+        }
+        assert!(Osc::new(panda_with_disk(), p).is_err());
+    }
+    // Serde: defaults fill missing fields, unknown fields are errors.
+    let p: OscParams = serde_json::from_str(r#"{"hardware": true, "force": {"enabled": false}}"#).unwrap();
+    assert!(p.hardware && !p.force.enabled && p.force.weight == [1.0; 3]);
+    assert_eq!(p.position.kp_per_s2, [200.0; 3]);
+    let err = serde_json::from_str::<OscParams>(r#"{"hardwares": true}"#).unwrap_err();
+    assert!(err.to_string().contains("unknown field"), "{err}");
+    let err = serde_json::from_str::<OscParams>(r#"{"solver": "osqp"}"#).unwrap_err();
+    assert!(err.to_string().contains("unknown variant"), "{err}");
+}
+
+#[test]
+fn wrong_model_or_frame_is_an_error() {
+    let tray = Model::from_urdf_file(&model_path("tray.urdf")).unwrap();
+    assert!(matches!(Osc::new(tray, OscParams::default()), Err(OscError::Dof { expected: 7, .. })));
+    let p = OscParams { ee_frame: "palm".into(), ..OscParams::default() };
+    let err = Osc::new(panda_with_disk(), p).err().expect("unknown frame");
+    assert!(matches!(err, OscError::Model(_)), "{err}");
+    // Reflected inertia is applied to the model.
+    let p =
+        OscParams { reflected_inertia_kg_m2: Some(palmflow_model::PANDA_REFLECTED_INERTIA), ..OscParams::default() };
+    let osc = Osc::new(panda_with_disk(), p).unwrap();
+    assert_eq!(osc.model().armature(), &palmflow_model::PANDA_REFLECTED_INERTIA);
+}
