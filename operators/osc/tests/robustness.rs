@@ -1,5 +1,6 @@
 //! Bad input and failures: trajectory rejection, QP failure and bad-state fallbacks, torque
 //! limits binding in closed loop, hardware gravity removal, parameter validation.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -118,8 +119,10 @@ fn before_any_command_the_fallback_is_gravity_compensation() {
 fn torque_limits_bind_and_are_respected_every_cycle() {
     // Tight limits and a 20 cm step: the QP runs into its bounds, yet never exceeds them, and
     // the arm still gets there.
-    let mut params = OscParams::default();
-    params.torque_limit_nm = [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0];
+    let params = OscParams {
+        torque_limit_nm: [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0],
+        ..OscParams::default()
+    };
     let limits = params.torque_limit_nm;
     let mut osc = Osc::new(panda_with_disk(), params).unwrap();
     let mut plant = AbaPlant::new(Q_INIT);
