@@ -1,0 +1,106 @@
+//! Zero allocations per tick after warm-up (dense backend): a counting global allocator around
+//! tracking, hold, trajectory updates (accepted and rejected), binding torque limits and the
+//! failure fallbacks. One test function, so no other test thread allocates meanwhile.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use common::{AbaPlant, DT_S, Q_INIT, panda_with_disk};
+use nalgebra::Vector3;
+use palmflow_osc::{DenseSolver, EeTrajectory, Osc, OscParams, OscStatus, QpSolution};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocs() -> usize {
+    ALLOCS.load(Ordering::SeqCst)
+}
+
+#[test]
+fn osc_tick_allocates_nothing_after_warm_up() {
+    // The counter sees allocations.
+    let b = allocs();
+    std::hint::black_box(Vec::<u8>::with_capacity(8));
+    assert!(allocs() > b);
+
+    let params = OscParams {
+        // Tight enough that the wrist limits bind during the move below.
+        torque_limit_nm: [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0],
+        ..OscParams::default()
+    };
+    let mut osc = Osc::new(panda_with_disk(), params).unwrap();
+    let mut plant = AbaPlant::new(Q_INIT);
+    let near = EeTrajectory::constant([0.55, 0.0, 0.45], [0.0, 0.0, 9.81], 0.0, 0.5).unwrap();
+    let far = EeTrajectory::constant([0.45, 0.15, 0.55], [0.0; 3], 0.5, 1.5).unwrap();
+    let mut bad = far;
+    bad.v[0][0] = f64::NAN;
+
+    // Warm-up: every path once.
+    for k in 0..20 {
+        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&near));
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+
+    let before = allocs();
+    let mut saw_active = false;
+    let mut saw_hold = false;
+    for k in 20..2000 {
+        let t = k as f64 * DT_S;
+        let new = match k {
+            500 => Some(&far),
+            600 => Some(&bad),
+            _ => None,
+        };
+        let mut state = plant.state;
+        if k == 700 {
+            state.v[3] = 1e200; // QP data not finite: fallback
+        }
+        if k == 701 {
+            state.q[0] = f64::NAN; // bad state: fallback
+        }
+        let out = *osc.tick(&state, t, new);
+        saw_active |= out.diagnostics.active_limits.iter().any(|b| *b != palmflow_osc::BoundState::Free);
+        saw_hold |= out.diagnostics.mode == palmflow_osc::ReferenceMode::Hold;
+        if k == 700 {
+            assert_eq!(out.status, OscStatus::QpFailed);
+        }
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+    let during = allocs() - before;
+    assert!(saw_active, "the torque limits should have bound");
+    assert!(saw_hold, "the trajectory should have expired into hold");
+    assert_eq!(osc.output().diagnostics.trajectories_rejected, 1);
+
+    // The dense solver on its own.
+    let qp = osc.qp().clone();
+    let mut solver = DenseSolver::new(50);
+    let mut sol = QpSolution::default();
+    solver.solve(&qp, &mut sol);
+    let before_solve = allocs();
+    for _ in 0..100 {
+        solver.reset_warm_start();
+        solver.solve(&qp, &mut sol);
+    }
+    let during_solve = allocs() - before_solve;
+    assert_eq!(during, 0, "allocations in 1980 ticks (plant included)");
+    assert_eq!(during_solve, 0, "allocations in 100 dense solves");
+}
