@@ -3,10 +3,17 @@
 //!
 //! (crate doc completed below as modules land)
 
+pub mod admm;
+pub mod dual_qp;
 pub mod dynamics;
 pub mod error;
 pub mod geometry;
 pub mod lcs;
+pub mod linalg;
+pub mod params;
+pub mod projection;
+pub mod qp;
+pub mod riccati;
 pub mod scene;
 
 pub use error::C3Error;

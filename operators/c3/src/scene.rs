@@ -33,8 +33,8 @@ pub const CONTACT_SPHERE_RADIUS: f64 = 0.001;
 /// Height of the support tops, m (`model_api.md`: supports.urdf).
 pub const SUPPORT_TOP_Z: f64 = 0.474;
 /// The wall face of the rotation task is the plane y = this, m (normal -y, towards the tray).
-/// `model_api.md` places the wall "0.3 m to the side (y)"; the face position is a scene input.
-pub const WALL_FACE_Y_DEFAULT: f64 = 0.25;
+/// `models/wall.urdf`: a 0.02 m thick box centred at y = 0.31, so its face is at y = 0.30.
+pub const WALL_FACE_Y_DEFAULT: f64 = 0.30;
 
 /// Principal inertia of the uniform cylinder tray about its COM (= frame origin), kg m^2,
 /// `[Ixx, Iyy, Izz]` in the tray frame (z = plate normal).
