@@ -109,7 +109,7 @@ fn percentiles() {
     let mut jac = Matrix6xX::zeros(inp.model.nv());
     let samples = 20_000;
     let n = inp.q.len();
-    let mut report = |name: &str, f: &mut dyn FnMut(usize) -> f64| {
+    let report = |name: &str, f: &mut dyn FnMut(usize) -> f64| {
         for i in 0..1000 {
             black_box(f(i % n));
         }
