@@ -150,12 +150,13 @@ pub(crate) fn solve_ik(
         }
         kin.frame_jacobian(frame, ReferenceFrame::LocalWorldAligned, &mut jac);
         let j = SMatrix::<f64, 6, NV>::from_fn(|r, c| jac[(r, c)]);
-        let lambda2 = 1e-6;
+        // Pull toward q0 in the null space first, then polish the task alone.
+        let (lambda2, pull) = if it < 200 { (1e-6, 0.1) } else { (1e-12, 0.0) };
         let jjt = j * j.transpose() + SMatrix::<f64, 6, 6>::identity() * lambda2;
         let Some(inv) = jjt.try_inverse() else { break };
         let pinv = j.transpose() * inv;
         let null = ArmMat::identity() - pinv * j;
-        let dq = pinv * err + null * ((q0 - q) * 0.1);
+        let dq = pinv * err + null * ((q0 - q) * pull);
         q += dq;
         q = q.zip_zip_map(&lower, &upper, |x, lo, hi| x.clamp(lo, hi));
     }
