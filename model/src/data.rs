@@ -86,7 +86,7 @@ impl Data {
         &self.o_m_i
     }
 
-    /// The last [`crate::rnea`] result (nv).
+    /// The last [`crate::rnea()`] result (nv).
     pub fn tau(&self) -> &DVector<f64> {
         &self.tau
     }
@@ -96,17 +96,17 @@ impl Data {
         &self.nle
     }
 
-    /// The last [`crate::gravity`] result (nv).
+    /// The last [`crate::gravity()`] result (nv).
     pub fn generalized_gravity(&self) -> &DVector<f64> {
         &self.g
     }
 
-    /// The last [`crate::aba`] result (nv).
+    /// The last [`crate::aba()`] result (nv).
     pub fn qdd(&self) -> &DVector<f64> {
         &self.qdd
     }
 
-    /// The last [`crate::crba`] result (nv x nv).
+    /// The last [`crate::crba()`] result (nv x nv).
     pub fn mass_matrix(&self) -> &DMatrix<f64> {
         &self.m
     }

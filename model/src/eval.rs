@@ -23,7 +23,7 @@ use crate::{aba, crba, forward_kinematics, gravity, nonlinear_effects, rnea};
 
 /// The flange frame of the oracle file.
 pub const FLANGE_FRAME: &str = "panda_link8";
-/// The `ee_offset` point in flange coordinates [m] (the oracle's "panda_link8 + R_link8
+/// The `ee_offset` point in flange coordinates \[m\] (the oracle's "panda_link8 + R_link8
 /// [0, 0, 0.107]").
 pub const EE_OFFSET: [f64; 3] = [0.0, 0.0, 0.107];
 

@@ -79,7 +79,7 @@ impl Kinematics<'_> {
         self.frame_placement(f).to_isometry()
     }
 
-    /// `p_w_frame`: position of the frame origin in world [m].
+    /// `p_w_frame`: position of the frame origin in world \[m\].
     pub fn frame_position(&self, f: FrameId) -> Vector3<f64> {
         self.frame_placement(f).trans
     }
@@ -89,7 +89,7 @@ impl Kinematics<'_> {
         self.frame_placement(f).rot
     }
 
-    /// Position in world of the point `p_f_point` (expressed in frame `f`) [m].
+    /// Position in world of the point `p_f_point` (expressed in frame `f`) \[m\].
     pub fn point_position(&self, f: FrameId, p_f_point: &Vector3<f64>) -> Vector3<f64> {
         self.frame_placement(f).transform_point(p_f_point)
     }

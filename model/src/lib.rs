@@ -61,8 +61,8 @@
 //! ```
 //!
 //! Wrong slice lengths are [`ModelError::Dimension`] errors, never panics. URDF parsing lives in
-//! its own module (`urdf`), apart from the dynamics core ([`spatial`], [`kinematics`], [`rnea`],
-//! [`crba`], [`aba`]).
+//! its own module (`urdf`), apart from the dynamics core ([`spatial`], [`kinematics`], [`mod@rnea`],
+//! [`mod@crba`], [`mod@aba`]).
 
 pub mod aba;
 pub mod crba;

@@ -7,7 +7,7 @@ use nalgebra::{Matrix6, Vector3};
 use crate::error::ModelError;
 use crate::spatial::{Inertia, Motion, Transform, rotation_about_axis};
 
-/// Reflected rotor inertia (armature) of the Franka Panda joints 1..7 [kg m^2]:
+/// Reflected rotor inertia (armature) of the Franka Panda joints 1..7 \[kg m^2\]:
 /// `N^2 * I_rotor` with gear ratio `N = 100` and the rotor inertias 6.05721456e-5 (joints 1, 2),
 /// 4.62474144e-5 (3, 4) and 2.05544064e-5 (5, 6, 7) kg m^2 that Drake's `drake_models`
 /// Panda URDF carries (`drake:rotor_inertia`, `drake:gear_ratio`). The paper's OSC uses "the
@@ -43,13 +43,13 @@ pub enum JointType {
 /// without `<limit>` has infinite velocity and effort limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointLimits {
-    /// Lower position limit [rad or m].
+    /// Lower position limit \[rad or m\].
     pub lower: Vec<f64>,
-    /// Upper position limit [rad or m].
+    /// Upper position limit \[rad or m\].
     pub upper: Vec<f64>,
-    /// Velocity limit [rad/s or m/s].
+    /// Velocity limit \[rad/s or m/s\].
     pub velocity: Vec<f64>,
-    /// Effort limit [N m or N].
+    /// Effort limit \[N m or N\].
     pub effort: Vec<f64>,
 }
 
@@ -70,28 +70,28 @@ pub struct Frame {
 /// (box and cylinder centred on the origin, cylinder axis = z, as in URDF).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
-    /// Full side lengths along x, y, z [m].
+    /// Full side lengths along x, y, z \[m\].
     Box {
-        /// `[x, y, z]` extents [m].
+        /// `[x, y, z]` extents \[m\].
         size: Vector3<f64>,
     },
     /// A cylinder along z.
     Cylinder {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Length along z [m].
+        /// Length along z \[m\].
         length: f64,
     },
     /// A sphere.
     Sphere {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
     },
     /// A capsule along z (URDF 1.2).
     Capsule {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Length of the cylindrical part along z [m].
+        /// Length of the cylindrical part along z \[m\].
         length: f64,
     },
     /// A mesh file (not loaded: the model crate needs no meshes).
@@ -209,7 +209,7 @@ impl Model {
         Ok(self)
     }
 
-    /// Replaces the gravity vector (world = root link frame) [m/s^2]; default `[0, 0, -9.81]`.
+    /// Replaces the gravity vector (world = root link frame) \[m/s^2\]; default `[0, 0, -9.81]`.
     pub fn with_gravity(mut self, gravity: Vector3<f64>) -> Model {
         self.gravity = gravity;
         self
@@ -255,7 +255,7 @@ impl Model {
         &self.armature
     }
 
-    /// Gravity in the world (root link) frame [m/s^2].
+    /// Gravity in the world (root link) frame \[m/s^2\].
     pub fn gravity(&self) -> Vector3<f64> {
         self.gravity
     }
@@ -284,7 +284,7 @@ impl Model {
         &self.frames[0].name
     }
 
-    /// Sum of the masses of the moving bodies [kg] (excludes the fixed base and links welded
+    /// Sum of the masses of the moving bodies \[kg\] (excludes the fixed base and links welded
     /// to it, as Pinocchio's `computeTotalMass`); 16.062132 kg for `panda_arm.urdf`.
     pub fn total_mass(&self) -> f64 {
         self.inertias.iter().skip(1).map(|i| i.mass).sum()

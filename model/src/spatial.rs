@@ -61,7 +61,7 @@ pub fn rotation_about_axis(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 pub struct Transform {
     /// `R_a_b`, 3 x 3 rotation.
     pub rot: Matrix3<f64>,
-    /// `p_a_b`, position of `b`'s origin in `a` [m].
+    /// `p_a_b`, position of `b`'s origin in `a` \[m\].
     pub trans: Vector3<f64>,
 }
 
@@ -155,9 +155,9 @@ impl Transform {
 /// A spatial motion vector (twist or spatial acceleration); see the module doc.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Motion {
-    /// Linear part [m/s or m/s^2].
+    /// Linear part \[m/s or m/s^2\].
     pub linear: Vector3<f64>,
-    /// Angular part [rad/s or rad/s^2].
+    /// Angular part \[rad/s or rad/s^2\].
     pub angular: Vector3<f64>,
 }
 
@@ -228,9 +228,9 @@ impl std::ops::Add for Motion {
 /// A spatial force vector (wrench); see the module doc.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Force {
-    /// Force [N].
+    /// Force \[N\].
     pub linear: Vector3<f64>,
-    /// Moment about the frame origin [N m].
+    /// Moment about the frame origin \[N m\].
     pub angular: Vector3<f64>,
 }
 
@@ -274,11 +274,11 @@ impl std::ops::AddAssign for Force {
 /// inertia about the centre of mass (in that frame's axes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertia {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the frame [m].
+    /// Centre of mass in the frame \[m\].
     pub com: Vector3<f64>,
-    /// Rotational inertia about the centre of mass, in the frame's axes [kg m^2].
+    /// Rotational inertia about the centre of mass, in the frame's axes \[kg m^2\].
     pub inertia_com: Matrix3<f64>,
 }
 

@@ -19,7 +19,7 @@ use crate::error::ModelError;
 use crate::model::{CollisionGeometry, Frame, FrameId, JointLimits, JointMotion, JointType, Model, Shape};
 use crate::spatial::{Inertia, Transform, rotation_from_rpy};
 
-/// Standard gravity in the root link frame [m/s^2].
+/// Standard gravity in the root link frame \[m/s^2\].
 const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
 /// What the raw XML says about a link that urdf-rs would hide.
