@@ -4,6 +4,7 @@
 //! (crate doc completed below as modules land)
 
 pub mod admm;
+pub mod controller;
 pub mod dual_qp;
 pub mod dynamics;
 pub mod error;
@@ -15,7 +16,11 @@ pub mod projection;
 pub mod qp;
 pub mod riccati;
 pub mod scene;
+pub mod target;
 
 pub use error::C3Error;
 pub use lcs::{Lcs, LcsFactory};
 pub use scene::{Scene, SceneKind};
+pub use admm::SolveStatus;
+pub use controller::{C3Controller, Plan};
+pub use params::C3Params;

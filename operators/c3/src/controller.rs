@@ -1,0 +1,264 @@
+//! The tray-task C3 controller: LCS at the measured state, latency compensation, C3 solve, plan.
+//!
+//! Per call ([`C3Controller::step`]):
+//! 1. check `x` (19, finite, unit quaternion) and `x_des` (19);
+//! 2. filter the solve time: `tau_bar <- (1 - alpha) tau + alpha tau_bar` (`tau` = the caller's
+//!    measured or modelled solve time, s; no wall clock here);
+//! 3. build the LCS at the measured `x`;
+//! 4. `x0 = x`, except (if enabled, the EE moves faster than `min_ee_speed` and a previous plan
+//!    exists) the EE part is the previous plan interpolated at `t_state + tau_bar`, clamped to
+//!    `p_meas +- a dt^2`, `v_meas +- a dt`;
+//! 5. C3 solve; plan knot `k` at time `t_state + tau_bar + k dt`.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::admm::{AdmmOptions, C3Solver, SolveStatus, consensus_kind};
+use crate::dynamics::{I_P_EE, I_V_EE, NU, NX};
+use crate::error::C3Error;
+use crate::lcs::{Lcs, LcsFactory, RAYS_PER_CONTACT, check_state};
+use crate::params::C3Params;
+use crate::qp::{QpWeights, StateBound};
+use crate::scene::{EE_MASS, GRAVITY, Scene};
+
+/// A C3 plan. Knot `k` is at `t_s[k] = t0_s + k dt_s`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Outcome; when `!status.has_plan()` the plan holds `x0` with zero input and forces.
+    pub status: SolveStatus,
+    /// Time of knot 0, s (`t_state + tau_bar`).
+    pub t0_s: f64,
+    /// Knot spacing, s.
+    pub dt_s: f64,
+    /// Planned states, 19 x (N+1) (final QP).
+    pub x: DMatrix<f64>,
+    /// Planned EE forces `u` (the arm's force on the EE, N, world), 3 x N (last projection).
+    pub u: DMatrix<f64>,
+    /// Planned contact forces in newtons (edge multipliers of the friction pyramid), m x N.
+    pub lambda: DMatrix<f64>,
+    /// The initial state used (after latency compensation), 19.
+    pub x0: DVector<f64>,
+    /// Filtered solve time used, s.
+    pub tau_bar_s: f64,
+    /// MIQP branch-and-bound nodes of this solve (0 for C3+).
+    pub miqp_nodes: usize,
+}
+
+impl Plan {
+    fn new(nh: usize, m: usize) -> Plan {
+        Plan {
+            status: SolveStatus::Solved,
+            t0_s: 0.0,
+            dt_s: 0.0,
+            x: DMatrix::zeros(NX, nh + 1),
+            u: DMatrix::zeros(NU, nh),
+            lambda: DMatrix::zeros(m, nh),
+            x0: DVector::zeros(NX),
+            tau_bar_s: 0.0,
+            miqp_nodes: 0,
+        }
+    }
+
+    /// State at time `t_s` by linear interpolation between knots (clamped to the plan's span).
+    pub fn state_at(&self, t_s: f64, i: usize) -> f64 {
+        let nk = self.x.ncols();
+        let s = ((t_s - self.t0_s) / self.dt_s).clamp(0.0, (nk - 1) as f64);
+        let j = (s.floor() as usize).min(nk - 2);
+        let w = s - j as f64;
+        (1.0 - w) * self.x[(i, j)] + w * self.x[(i, j + 1)]
+    }
+
+    /// Total force of contact `c` (sum of its pyramid edges `J_c^T lambda`, world) is not stored;
+    /// this returns the sum of its edge multipliers at knot `k` (= its normal force, N).
+    pub fn normal_force(&self, contact: usize, k: usize) -> f64 {
+        (0..RAYS_PER_CONTACT).map(|r| self.lambda[(RAYS_PER_CONTACT * contact + r, k)]).sum()
+    }
+}
+
+/// Builds the ADMM options of the tray task from parameters.
+pub fn admm_options(params: &C3Params, m: usize) -> AdmmOptions {
+    let n = NX;
+    let nq = 10;
+    let mut q = DVector::zeros(n);
+    for i in 0..nq {
+        q[i] = params.w_Q * params.Q_q[i];
+    }
+    for i in 0..(n - nq) {
+        q[nq + i] = params.w_Q * params.Q_v[i];
+    }
+    let blocks = |b: &crate::params::BlockWeights| {
+        let mut x = DVector::zeros(n);
+        for i in 0..n {
+            x[i] = if i < nq { b.q } else { b.v };
+        }
+        x
+    };
+    let qp = QpWeights {
+        horizon: params.N,
+        q,
+        r: DVector::from_iterator(NU, params.R.iter().map(|r| r * params.w_R)),
+        gamma: params.gamma,
+        g_x: blocks(&params.w_G),
+        g_lambda: DVector::from_element(m, params.w_G.lambda),
+        g_u: DVector::from_element(NU, params.w_G.u),
+        g_eta: DVector::from_element(m, params.g_eta()),
+        u_min: DVector::from_column_slice(&params.u_min),
+        u_max: DVector::from_column_slice(&params.u_max),
+        state_bounds: (0..3)
+            .map(|i| StateBound { index: I_P_EE + i, lo: params.q_ee_min[i], hi: params.q_ee_max[i] })
+            .collect(),
+        consensus: consensus_kind(params.projection),
+    };
+    AdmmOptions {
+        rho: params.rho,
+        admm_iterations: params.admm_iterations,
+        projection: params.projection,
+        backend: params.qp_backend,
+        qp,
+        u_x: blocks(&params.w_U),
+        u_lambda: DVector::from_element(m, params.w_U.lambda),
+        u_u: DVector::from_element(NU, params.w_U.u),
+        u_eta: DVector::from_element(m, params.u_eta()),
+        miqp: params.miqp.clone(),
+        warm_start: params.warm_start,
+    }
+}
+
+/// The C3 controller of the tray scenes (model, workspace and warm starts; see the module doc).
+#[derive(Clone, Debug)]
+pub struct C3Controller {
+    params: C3Params,
+    factory: LcsFactory,
+    lcs: Lcs,
+    solver: C3Solver,
+    tau_bar: Option<f64>,
+    x_meas: DVector<f64>,
+    x0: DVector<f64>,
+    x_des: DVector<f64>,
+    plan: Plan,
+    have_plan: bool,
+}
+
+impl C3Controller {
+    /// Validates `params` against `scene` and sizes every buffer.
+    pub fn new(params: C3Params, scene: Scene) -> Result<C3Controller, C3Error> {
+        params.validate()?;
+        if params.scene != scene.kind {
+            return Err(C3Error::Param {
+                field: "scene".into(),
+                rule: format!("must match the scene passed to C3Controller::new ({:?})", scene.kind),
+                value: format!("{:?}", params.scene),
+            });
+        }
+        let factory = LcsFactory::new(&scene, &params.mu, params.dt)?;
+        let m = factory.m();
+        let lcs = factory.empty_lcs();
+        let mut solver = C3Solver::new(admm_options(&params, m), NX, m, NU);
+        // The input-change penalty starts from holding the EE against gravity.
+        solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -EE_MASS * GRAVITY[2]]));
+        let nh = params.N;
+        Ok(C3Controller {
+            factory,
+            lcs,
+            solver,
+            tau_bar: None,
+            x_meas: DVector::zeros(NX),
+            x0: DVector::zeros(NX),
+            x_des: DVector::zeros(NX),
+            plan: Plan::new(nh, m),
+            have_plan: false,
+            params,
+        })
+    }
+
+    /// Parameters.
+    pub fn params(&self) -> &C3Params {
+        &self.params
+    }
+
+    /// The LCS of the last step.
+    pub fn lcs(&self) -> &Lcs {
+        &self.lcs
+    }
+
+    /// The last plan.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// The ADMM solver (its final QP, warm-start state).
+    pub fn solver(&self) -> &C3Solver {
+        &self.solver
+    }
+
+    /// Forgets warm starts, the previous plan and the solve-time filter.
+    pub fn reset(&mut self) {
+        self.solver.reset_warm_start();
+        self.solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -EE_MASS * GRAVITY[2]]));
+        self.tau_bar = None;
+        self.have_plan = false;
+    }
+
+    /// One MPC step. `x`: measured state (19, layout of [`crate::dynamics`]); `x_des`: target
+    /// (19); `t_state_s`: the state's timestamp, s; `solve_time_s`: measured or modelled solve
+    /// time, s (>= 0). Errors on bad input; algorithm outcomes are in `Plan::status`.
+    pub fn step(&mut self, x: &[f64], x_des: &[f64], t_state_s: f64, solve_time_s: f64) -> Result<&Plan, C3Error> {
+        check_state(x)?;
+        if x_des.len() != NX {
+            return Err(C3Error::Dimension { what: "target x_des", expected: NX, found: x_des.len() });
+        }
+        if x_des.iter().any(|v| !v.is_finite()) {
+            return Err(C3Error::NonFinite { what: "target x_des" });
+        }
+        if !t_state_s.is_finite() || !solve_time_s.is_finite() || solve_time_s < 0.0 {
+            return Err(C3Error::NonFinite { what: "t_state_s / solve_time_s (finite, solve time >= 0)" });
+        }
+        let alpha = self.params.latency.solve_time_filter_alpha;
+        let tau = match self.tau_bar {
+            None => solve_time_s,
+            Some(tb) => (1.0 - alpha) * solve_time_s + alpha * tb,
+        };
+        self.tau_bar = Some(tau);
+        self.x_meas.copy_from_slice(x);
+        self.x_des.copy_from_slice(x_des);
+        self.factory.build(x, &mut self.lcs)?;
+        self.x0.copy_from(&self.x_meas);
+        let lat = &self.params.latency;
+        let v_meas = (x[I_V_EE].powi(2) + x[I_V_EE + 1].powi(2) + x[I_V_EE + 2].powi(2)).sqrt();
+        if lat.use_predicted_x0 && self.have_plan && self.plan.status.has_plan() && v_meas > lat.min_ee_speed {
+            let dt = self.params.dt;
+            let t = t_state_s + tau;
+            let (dp, dv) = (lat.max_accel * dt * dt, lat.max_accel * dt);
+            for i in 0..3 {
+                let p = self.plan.state_at(t, I_P_EE + i);
+                let v = self.plan.state_at(t, I_V_EE + i);
+                self.x0[I_P_EE + i] = p.clamp(x[I_P_EE + i] - dp, x[I_P_EE + i] + dp);
+                self.x0[I_V_EE + i] = v.clamp(x[I_V_EE + i] - dv, x[I_V_EE + i] + dv);
+            }
+        }
+        let status = self.solver.solve(&self.lcs, &self.x0, &self.x_des);
+        let s = self.lcs.lambda_scale;
+        let plan = &mut self.plan;
+        plan.status = status;
+        plan.t0_s = t_state_s + tau;
+        plan.dt_s = self.params.dt;
+        plan.x.copy_from(&self.solver.plan_x);
+        plan.u.copy_from(&self.solver.plan_u);
+        plan.lambda.copy_from(&self.solver.plan_lambda);
+        plan.lambda.scale_mut(s);
+        plan.x0.copy_from(&self.x0);
+        plan.tau_bar_s = tau;
+        plan.miqp_nodes = self.solver.miqp_nodes;
+        let finite = plan.x.iter().chain(plan.u.iter()).chain(plan.lambda.iter()).all(|v| v.is_finite());
+        if !finite {
+            // Never hand out NaN: hold x0.
+            for k in 0..plan.x.ncols() {
+                plan.x.column_mut(k).copy_from(&self.x0);
+            }
+            plan.u.fill(0.0);
+            plan.lambda.fill(0.0);
+            plan.status = SolveStatus::QpFailed(crate::qp::QpStatus::NumericalError);
+        }
+        self.have_plan = true;
+        Ok(&self.plan)
+    }
+}
