@@ -233,9 +233,17 @@ pub(crate) fn contact_manifold(
     out: &mut Manifold,
 ) {
     out.clear();
-    let Some(pc) = np.contact(parry_a, x_a, parry_b, x_b, margin) else {
+    let Some(mut pc) = np.contact(parry_a, x_a, parry_b, x_b, margin) else {
         return;
     };
+    // EPA on exactly touching shapes (zero depth) can return the normal with the wrong sign;
+    // the separating direction of two convex shapes in shallow contact points from a's centre
+    // toward b's.
+    let ca = x_a * nalgebra::Point3::from(shape_a.bounding_center());
+    let cb = x_b * nalgebra::Point3::from(shape_b.bounding_center());
+    if (cb - ca).dot(&pc.n_ab) < 0.0 {
+        pc.n_ab = -pc.n_ab;
+    }
     let fa = feature_facing(shape_a, x_a, &pc.n_ab);
     let fb = feature_facing(shape_b, x_b, &(-pc.n_ab));
     match (fa, fb) {
