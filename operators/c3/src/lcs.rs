@@ -353,7 +353,7 @@ impl LcsFactory {
             }
             out.c[row] += s;
         }
-        out.f.gemm(1.0, &self.jc, &self.dv, 0.0);
+        crate::linalg::gemm_nn(&mut out.f, 1.0, &self.jc, &self.dv, 0.0);
         // Symmetrise F (exactly symmetric in exact arithmetic).
         for r in 0..m {
             for c in (r + 1)..m {

@@ -65,3 +65,52 @@ pub fn symmetrize(a: &mut DMatrix<f64>) {
         }
     }
 }
+
+/// `C <- alpha A B + beta C` (column-major loops; no allocation, unlike nalgebra's large-size
+/// path through matrixmultiply, which allocates packing buffers).
+pub fn gemm_nn(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+    let (m, k) = a.shape();
+    let n = b.ncols();
+    debug_assert!(b.nrows() == k && c.shape() == (m, n));
+    let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    let c_s = c.as_mut_slice();
+    for j in 0..n {
+        let cj = &mut c_s[j * m..(j + 1) * m];
+        if beta == 0.0 {
+            cj.fill(0.0);
+        } else if beta != 1.0 {
+            cj.iter_mut().for_each(|v| *v *= beta);
+        }
+        for p in 0..k {
+            let bpj = alpha * b_s[j * k + p];
+            if bpj == 0.0 {
+                continue;
+            }
+            let ap = &a_s[p * m..(p + 1) * m];
+            for (ci, ai) in cj.iter_mut().zip(ap) {
+                *ci += bpj * ai;
+            }
+        }
+    }
+}
+
+/// `C <- alpha A' B + beta C` (dots of columns; no allocation).
+pub fn gemm_tn(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+    let (k, m) = a.shape();
+    let n = b.ncols();
+    debug_assert!(b.nrows() == k && c.shape() == (m, n));
+    let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    let c_s = c.as_mut_slice();
+    for j in 0..n {
+        let bj = &b_s[j * k..(j + 1) * k];
+        for i in 0..m {
+            let ai = &a_s[i * k..(i + 1) * k];
+            let mut s = 0.0;
+            for (x, y) in ai.iter().zip(bj) {
+                s += x * y;
+            }
+            let cij = &mut c_s[j * m + i];
+            *cij = if beta == 0.0 { alpha * s } else { alpha * s + beta * *cij };
+        }
+    }
+}

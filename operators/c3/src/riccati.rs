@@ -12,7 +12,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::dual_qp::{DualActiveSet, DualProblem, DualStatus};
 use crate::lcs::Lcs;
-use crate::linalg::{cholesky_in_place, cholesky_solve_mat, cholesky_solve_vec, symmetrize};
+use crate::linalg::{cholesky_in_place, cholesky_solve_mat, cholesky_solve_vec, gemm_nn, gemm_tn, symmetrize};
 use crate::qp::{Consensus, QpInput, QpSolution, QpStatus, QpWeights, fill_eta};
 
 /// One bound of the active-set method: `sign * y[var] >= rhs`.
@@ -238,8 +238,8 @@ impl RiccatiQp {
             for i in 0..m {
                 self.ge_e.row_mut(i).scale_mut(w.g_eta[i]);
             }
-            self.ete.gemm_tr(1.0, &lcs.e, &self.ge_e, 0.0);
-            self.fte.gemm_tr(1.0, &self.ft, &self.ge_e, 0.0);
+            gemm_tn(&mut self.ete, 1.0, &lcs.e, &self.ge_e, 0.0);
+            gemm_tn(&mut self.fte, 1.0, &self.ft, &self.ge_e, 0.0);
             // ftf via a scaled copy of Ft in ge_e-sized buffer: reuse quu-free path.
             self.ftf.fill(0.0);
             for i in 0..m {
@@ -307,17 +307,17 @@ impl RiccatiQp {
             self.stage_hessian(w, g, disc);
             let (head, tail) = self.f.p.split_at_mut(k + 1);
             let pn = &tail[0];
-            self.pb.gemm(1.0, pn, &self.f.bt, 0.0);
-            self.pa.gemm(1.0, pn, &self.f.a, 0.0);
+            gemm_nn(&mut self.pb, 1.0, pn, &self.f.bt, 0.0);
+            gemm_nn(&mut self.pa, 1.0, pn, &self.f.a, 0.0);
             self.quu.copy_from(&self.hvv);
-            self.quu.gemm_tr(1.0, &self.f.bt, &self.pb, 1.0);
+            gemm_tn(&mut self.quu, 1.0, &self.f.bt, &self.pb, 1.0);
             symmetrize(&mut self.quu);
             let qux = &mut self.f.qux[k];
             qux.copy_from(&self.hvx);
-            qux.gemm_tr(1.0, &self.f.bt, &self.pa, 1.0);
+            gemm_tn(qux, 1.0, &self.f.bt, &self.pa, 1.0);
             let pk = &mut head[k];
             pk.copy_from(&self.hxx);
-            pk.gemm_tr(1.0, &self.f.a, &self.pa, 1.0);
+            gemm_tn(pk, 1.0, &self.f.a, &self.pa, 1.0);
             let l = &mut self.f.lquu[k];
             l.copy_from(&self.quu);
             if !cholesky_in_place(l) {
@@ -327,7 +327,7 @@ impl RiccatiQp {
             kk.copy_from(qux);
             cholesky_solve_mat(l, kk);
             kk.neg_mut();
-            pk.gemm_tr(1.0, qux, kk, 1.0);
+            gemm_tn(pk, 1.0, qux, kk, 1.0);
             symmetrize(pk);
         }
         // Linear terms.
