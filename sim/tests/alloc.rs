@@ -1,0 +1,67 @@
+//! A simulator step allocates nothing after warm-up (counting global allocator).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use palmflow_sim::Sim;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static A: Counting = Counting;
+
+/// The full tray scene with the palm touching the tray's overhang: arm, disk, tray, supports,
+/// all in contact.
+pub const IN_CONTACT: &str = "
+robot: { urdf: ../panda_with_disk.urdf, initial: { ee_position: [0.55, 0.0, 0.469] } }
+tray: { urdf: ../tray.urdf, position: [0.7, 0.0, 0.485] }
+supports: { urdf: ../supports.urdf }
+floor: { height: 0.0 }
+friction: { tray_ee: 0.5, tray_supports: 0.18 }
+perturbations: [{ t_start_s: 0.25, duration_s: 0.05, force: [0.5, 0.3, 0.0], point: [0.1, 0.0, 0.0] }]
+";
+
+#[test]
+fn sim_step_allocates_nothing_after_warm_up() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/scenes");
+    let mut sim = Sim::from_scene_str(IN_CONTACT, &dir, "alloc.yaml").unwrap();
+    let model = sim.model().unwrap().clone();
+    let mut data = palmflow_model::Data::new(&model);
+    let q0 = sim.q();
+    let mut tau = [0.0; 7];
+    let ee = model.frame("ee_disk").unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(7);
+    let mut g = nalgebra::DVector::zeros(7);
+    let mut run = |sim: &mut Sim, n: usize, k0: usize| {
+        for k in k0..k0 + n {
+            let (q, v) = (sim.q(), sim.v());
+            g.copy_from(palmflow_model::gravity(&model, &mut data, &q).unwrap());
+            let mut kin = palmflow_model::forward_kinematics(&model, &mut data, &q, &v).unwrap();
+            kin.frame_jacobian(ee, palmflow_model::ReferenceFrame::LocalWorldAligned, &mut j);
+            // PD around q0 and a slowly varying push up into the tray (EE force 1..5 N).
+            let f_up = 3.0 + 2.0 * (k as f64 * 0.01).sin();
+            for i in 0..7 {
+                tau[i] = g[i] + 100.0 * (q0[i] - q[i]) - 5.0 * v[i] + j[(2, i)] * f_up;
+            }
+            sim.step(&tau);
+        }
+    };
+    run(&mut sim, 200, 0);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    run(&mut sim, 800, 200);
+    let after = ALLOCS.load(Ordering::SeqCst);
+    let palm = sim.pair("tray/ee_disk").unwrap().active_points;
+    let sup: usize = sim.contact_pairs().iter().filter(|p| p.name.starts_with("tray/support")).map(|p| p.active_points).sum();
+    assert!(palm > 0 && sup > 0, "not in contact: palm {palm}, supports {sup}");
+    assert_eq!(after - before, 0, "sim step allocated {} times", after - before);
+}
