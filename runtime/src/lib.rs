@@ -1,1 +1,87 @@
-//! palmflow-runtime (under construction)
+//! palmflow-runtime: runs a dataflow graph of typed operators described by a YAML file, in one
+//! process or spread over machines connected by Zenoh.
+//!
+//! * [`graph`]: the file (`name`, `clock`, `machines`, `loops`, `operators`), parsed into
+//!   `deny_unknown_fields` structs and validated as a whole ([`graph::load_file`] reports every
+//!   problem at once as `FILE:LINE:COL: message`).
+//! * [`Operator`]: an operator kind declares typed ports ([`input`], [`output`] over the message
+//!   types of `palmflow-messages`), a [`Params`] type and the hooks `new` / `start` / `tick` /
+//!   `stop`. A [`Registry`] built by the binary maps kind names to kinds.
+//! * Scheduling: operators with the same `loop:` run in one thread, in dependency order, once per
+//!   sample of the loop's trigger stream; every other operator has its own thread and runs when
+//!   its inputs change, every period, or (the clock source) every step.
+//! * Clocks: `lockstep` — the clock-source operator owns time `t`; every unit of work publishes a
+//!   promise `G` ("every output with visible time < G is out"), and a unit runs at `t` only when
+//!   all its producers promise `G > t` (`G >= t` over a `.delayed()` feedback edge). An operator
+//!   with a modelled latency `L` ([`Setup::set_latency`]) triggered at `t` publishes outputs
+//!   visible at `t + L`, so a run is deterministic whatever the machines' speed. `realtime` —
+//!   wall-clock time.
+//! * Transport: in-process edges copy values into preallocated slots (`clone_from`, no encoding);
+//!   streams that leave the process go over Zenoh on `<graph>/<operator>/<port>` with the
+//!   `palmflow-messages` codec (type name + schema hash header, bincode payload).
+//!
+//! # An operator
+//!
+//! A thin adapter over a library struct (here a gain), about 30 lines:
+//!
+//! ```
+//! use palmflow_messages::{JointState, JointTorque};
+//! use palmflow_runtime::{input, output, Input, Io, Operator, OperatorError, Output, ParamCheck,
+//!     Params, PortDecl, Registry, Setup};
+//!
+//! #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+//! #[serde(deny_unknown_fields, default)]
+//! pub struct DampingParams {
+//!     /// Damping gain, N m s/rad (default 2).
+//!     pub kd: f64,
+//! }
+//! impl Default for DampingParams {
+//!     fn default() -> Self { DampingParams { kd: 2.0 } }
+//! }
+//! impl Params for DampingParams {
+//!     fn validate(&self, check: &mut ParamCheck) { check.non_negative("kd", self.kd); }
+//! }
+//!
+//! pub struct Damping { kd: f64, state: Input<JointState>, torque: Output<JointTorque> }
+//!
+//! impl Operator for Damping {
+//!     type Params = DampingParams;
+//!     const INPUTS: &'static [PortDecl] = &[input::<JointState>("state")];
+//!     const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque")];
+//!
+//!     fn new(p: DampingParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+//!         Ok(Damping { kd: p.kd, state: setup.input("state")?, torque: setup.output("torque")? })
+//!     }
+//!     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+//!         let Some(state) = io.read(&self.state) else { return Ok(()) };
+//!         let (v, stamp, seq) = (state.v, state.stamp_ns, state.seq);
+//!         let out = io.write(&self.torque);
+//!         out.stamp_ns = stamp;
+//!         out.seq = seq;
+//!         for (t, v) in out.tau.iter_mut().zip(v) { *t = -self.kd * v; }
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let mut registry = Registry::new();
+//! registry.add::<Damping>("damping");
+//! ```
+
+pub mod cli;
+pub mod exec;
+pub mod graph;
+pub mod mermaid;
+pub mod monitor;
+pub mod node;
+mod operator;
+mod registry;
+#[doc(hidden)]
+pub mod toy;
+pub mod transport;
+
+pub use graph::{ClockMode, Graph, Overrides, load_file};
+pub use operator::{
+    In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params,
+    PortDecl, SampleMeta, Setup, input, output,
+};
+pub use registry::{KindSpec, Registry};

@@ -1,0 +1,29 @@
+//! The project's message types, one module each.
+
+mod c3_plan;
+mod ee_trajectory;
+mod image;
+mod joint_state;
+mod joint_torque;
+mod lcs_state;
+mod loop_diagnostics;
+mod osc_diagnostics;
+mod sim_ground_truth;
+mod solve_status;
+mod target;
+mod task_status;
+mod tray_pose;
+
+pub use c3_plan::C3Plan;
+pub use ee_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeTrajectory};
+pub use image::Image;
+pub use joint_state::{JointState, N_JOINTS};
+pub use joint_torque::JointTorque;
+pub use lcs_state::{LCS_STATE_DIM, LcsState};
+pub use loop_diagnostics::LoopDiagnostics;
+pub use osc_diagnostics::OscDiagnostics;
+pub use sim_ground_truth::{SIM_MAX_CONTACTS, SimGroundTruth};
+pub use solve_status::SolveStatus;
+pub use target::Target;
+pub use task_status::{TASK_MAX_PHASES, TaskStatus};
+pub use tray_pose::TrayPose;

@@ -1,0 +1,23 @@
+use crate::{N_JOINTS, SolveStatus, impl_message};
+
+/// Per-cycle diagnostics of the operational space controller.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct OscDiagnostics {
+    /// Time of the state, ns.
+    pub stamp_ns: u64,
+    /// Sequence number of the producer.
+    pub seq: u64,
+    /// QP outcome.
+    pub status: SolveStatus,
+    /// QP iterations.
+    pub iterations: u32,
+    /// EE position error (desired - measured), m, world.
+    pub p_error: [f64; 3],
+    /// Commanded EE force feed-forward, N, world.
+    pub f_ff: [f64; 3],
+    /// Commanded joint torques, N m.
+    pub tau: [f64; N_JOINTS],
+    /// True while in safe hold (plan too old).
+    pub hold: bool,
+}
+impl_message!(OscDiagnostics, "palmflow/OscDiagnostics/1");

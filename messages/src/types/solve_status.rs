@@ -1,0 +1,15 @@
+/// Outcome of an optimisation (MPC, OSC).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub enum SolveStatus {
+    /// No solve has run yet.
+    #[default]
+    NotRun,
+    /// Converged to tolerance.
+    Solved,
+    /// Stopped at the iteration limit; the result is the last iterate.
+    MaxIterations,
+    /// The problem has no solution.
+    Infeasible,
+    /// The solver failed numerically.
+    NumericalError,
+}

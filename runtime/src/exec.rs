@@ -1,0 +1,539 @@
+//! Execution: in-process edges, units of work (loop groups and single operators), the lockstep
+//! promise protocol and the unit threads.
+//!
+//! Lockstep protocol. Every unit `U` publishes a promise `G_U`: every output of `U` whose visible
+//! time is `< G_U` has been delivered. `U` runs an activation at time `t` only when each producer
+//! `P` of its inputs promises `G_P > t` (`G_P >= t` over a `.delayed()` edge), so it sees exactly
+//! the samples visible at `t`, whatever the wall-clock speed of the machines. Between activations
+//! `G_U = t_next + L_U`, where `t_next` is the earliest time `U` can run next (its next step or
+//! period, or its earliest pending trigger, bounded below by what its trigger producers promise
+//! and by `busy_until` after a tick with latency `L_U`). The clock source runs step `t + step`
+//! only when its feedback producers promise `G >= t + step`, so it never passes a time at which
+//! an output is due before that output is out.
+
+use std::any::Any;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use palmflow_messages::{CodecError, LoopDiagnostics, Message, WireMeta};
+
+use crate::operator::{DynOperator, InSlot, InputMode, Io, OperatorError, OutSlot, SampleMeta};
+
+/// Type-erased operations on one message type, built at compile time for every port.
+#[derive(Clone, Copy)]
+pub(crate) struct Erased {
+    pub(crate) new_value: fn() -> Box<dyn Any + Send>,
+    pub(crate) new_edge: fn(usize) -> Arc<dyn Edge>,
+    pub(crate) encode: fn(&dyn Any, WireMeta, &mut Vec<u8>) -> Result<(), CodecError>,
+    pub(crate) decode: fn(&[u8], &mut (dyn Any + Send)) -> Result<WireMeta, CodecError>,
+    pub(crate) to_json: fn(&dyn Any) -> serde_json::Value,
+}
+
+impl Erased {
+    pub(crate) const fn of<M: Message>() -> Erased {
+        Erased {
+            new_value: new_value::<M>,
+            new_edge: new_edge::<M>,
+            encode: encode_erased::<M>,
+            decode: decode_erased::<M>,
+            to_json: to_json::<M>,
+        }
+    }
+}
+
+fn new_value<M: Message>() -> Box<dyn Any + Send> {
+    Box::new(M::default())
+}
+fn new_edge<M: Message>(cap: usize) -> Arc<dyn Edge> {
+    Arc::new(TypedEdge::<M>::new(cap))
+}
+fn encode_erased<M: Message>(v: &dyn Any, meta: WireMeta, out: &mut Vec<u8>) -> Result<(), CodecError> {
+    palmflow_messages::encode(v.downcast_ref::<M>().expect("erased type"), meta, out)
+}
+fn decode_erased<M: Message>(bytes: &[u8], dst: &mut (dyn Any + Send)) -> Result<WireMeta, CodecError> {
+    let (meta, msg) = palmflow_messages::decode::<M>(bytes)?;
+    *dst.downcast_mut::<M>().expect("erased type") = msg;
+    Ok(meta)
+}
+fn to_json<M: Message>(v: &dyn Any) -> serde_json::Value {
+    serde_json::to_value(v.downcast_ref::<M>().expect("erased type")).unwrap_or(serde_json::Value::Null)
+}
+
+/// Wakes one unit thread.
+#[derive(Default)]
+pub(crate) struct Signal {
+    count: Mutex<u64>,
+    cv: Condvar,
+}
+
+impl Signal {
+    pub(crate) fn notify(&self) {
+        let mut c = self.count.lock().unwrap_or_else(|e| e.into_inner());
+        *c = c.wrapping_add(1);
+        self.cv.notify_one();
+    }
+    /// Waits until notified after `seen` (or `timeout`), then updates `seen`.
+    pub(crate) fn wait(&self, seen: &mut u64, timeout: Duration) {
+        let c = self.count.lock().unwrap_or_else(|e| e.into_inner());
+        let c = if *c == *seen {
+            self.cv.wait_timeout(c, timeout).map(|(g, _)| g).unwrap_or_else(|e| e.into_inner().0)
+        } else {
+            c
+        };
+        *seen = *c;
+    }
+}
+
+/// A one-consumer queue between a producer port and an input port.
+pub(crate) trait Edge: Send + Sync {
+    /// Appends a copy of `value` (drops the oldest sample beyond the capacity).
+    fn push(&self, value: &dyn Any, meta: SampleMeta);
+    /// Moves samples visible at `t_vis` into `slot` (the latest one, or the next one for queued
+    /// inputs). True if `slot` changed.
+    fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool;
+    /// Visible time of the oldest pending sample.
+    fn earliest(&self) -> Option<u64>;
+    /// Samples dropped because the queue was full.
+    fn overflowed(&self) -> u64;
+}
+
+struct EdgeQ<M> {
+    items: VecDeque<(M, SampleMeta)>,
+    free: Vec<M>,
+    overflow: u64,
+}
+
+struct TypedEdge<M> {
+    q: Mutex<EdgeQ<M>>,
+    cap: usize,
+}
+
+impl<M: Message> TypedEdge<M> {
+    fn new(cap: usize) -> Self {
+        let init = cap.min(4096).max(4);
+        TypedEdge {
+            q: Mutex::new(EdgeQ { items: VecDeque::with_capacity(init), free: Vec::with_capacity(init + 1), overflow: 0 }),
+            cap,
+        }
+    }
+}
+
+impl<M: Message> Edge for TypedEdge<M> {
+    fn push(&self, value: &dyn Any, meta: SampleMeta) {
+        let value = value.downcast_ref::<M>().expect("edge type checked at graph load");
+        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        if q.items.len() >= self.cap {
+            if let Some((old, _)) = q.items.pop_front() {
+                q.free.push(old);
+            }
+            q.overflow += 1;
+        }
+        let mut slot = q.free.pop().unwrap_or_default();
+        slot.clone_from(value);
+        q.items.push_back((slot, meta));
+    }
+
+    fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool {
+        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        let mut changed = false;
+        while q.items.front().is_some_and(|(_, m)| m.stamp_ns <= t_vis) {
+            let Some((mut v, meta)) = q.items.pop_front() else { break };
+            let dst = slot.value.downcast_mut::<M>().expect("slot type checked at graph load");
+            std::mem::swap(dst, &mut v);
+            q.free.push(v);
+            slot.meta = meta;
+            changed = true;
+            if queued {
+                break;
+            }
+        }
+        changed
+    }
+
+    fn earliest(&self) -> Option<u64> {
+        self.q.lock().unwrap_or_else(|e| e.into_inner()).items.front().map(|(_, m)| m.stamp_ns)
+    }
+
+    fn overflowed(&self) -> u64 {
+        self.q.lock().unwrap_or_else(|e| e.into_inner()).overflow
+    }
+}
+
+/// Promises of every unit of the graph (local ones computed here, remote ones received).
+pub(crate) struct Promises {
+    g: Vec<AtomicU64>,
+    dependents: Vec<Vec<Arc<Signal>>>,
+    remote: Vec<Mutex<Option<Box<dyn FnMut(u64) + Send>>>>,
+}
+
+impl Promises {
+    pub(crate) fn new(n: usize) -> Promises {
+        Promises {
+            g: (0..n).map(|_| AtomicU64::new(0)).collect(),
+            dependents: vec![Vec::new(); n],
+            remote: (0..n).map(|_| Mutex::new(None)).collect(),
+        }
+    }
+    pub(crate) fn add_dependent(&mut self, unit: usize, s: Arc<Signal>) {
+        if !self.dependents[unit].iter().any(|x| Arc::ptr_eq(x, &s)) {
+            self.dependents[unit].push(s);
+        }
+    }
+    pub(crate) fn set_remote_publisher(&self, unit: usize, f: Box<dyn FnMut(u64) + Send>) {
+        *self.remote[unit].lock().unwrap_or_else(|e| e.into_inner()) = Some(f);
+    }
+    pub(crate) fn get(&self, unit: usize) -> u64 {
+        self.g[unit].load(Ordering::Acquire)
+    }
+    /// Raises the promise of `unit` (promises never go back) and wakes its dependents.
+    pub(crate) fn raise(&self, unit: usize, value: u64) {
+        let old = self.g[unit].fetch_max(value, Ordering::AcqRel);
+        if value > old {
+            if let Some(f) = self.remote[unit].lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+                f(value);
+            }
+            for s in &self.dependents[unit] {
+                s.notify();
+            }
+        }
+    }
+}
+
+/// Where a published sample goes besides local edges.
+pub(crate) trait RemoteSink: Send {
+    /// Someone (a remote operator or a monitor) listens.
+    fn wanted(&self) -> bool;
+    /// Sends an encoded sample.
+    fn send(&mut self, bytes: &[u8]);
+}
+
+/// A tap that sees every published sample (in-process recording).
+pub(crate) trait Tap: Send + Sync {
+    fn record(&self, stream: &str, meta: SampleMeta, value: &dyn Any, erased: &Erased);
+}
+
+/// One output port of a local operator.
+pub(crate) struct OutPort {
+    pub(crate) stream: String,
+    pub(crate) erased: Erased,
+    pub(crate) seq: u64,
+    pub(crate) local: Vec<(Arc<dyn Edge>, Arc<Signal>)>,
+    pub(crate) remote: Option<Box<dyn RemoteSink>>,
+    pub(crate) tap: Option<Arc<dyn Tap>>,
+    pub(crate) buf: Vec<u8>,
+}
+
+impl OutPort {
+    pub(crate) fn new(stream: String, erased: Erased) -> OutPort {
+        OutPort { stream, erased, seq: 0, local: Vec::new(), remote: None, tap: None, buf: Vec::with_capacity(256) }
+    }
+
+    pub(crate) fn publish(&mut self, value: &dyn Any, stamp_ns: u64) {
+        let meta = SampleMeta { seq: self.seq, stamp_ns };
+        self.seq += 1;
+        for (edge, signal) in &self.local {
+            edge.push(value, meta);
+            signal.notify();
+        }
+        if let Some(remote) = self.remote.as_mut() {
+            if remote.wanted() {
+                self.buf.clear();
+                match (self.erased.encode)(value, WireMeta { seq: meta.seq, stamp_ns }, &mut self.buf) {
+                    Ok(()) => remote.send(&self.buf),
+                    Err(e) => tracing::error!("stream {}: {e}", self.stream),
+                }
+            }
+        }
+        if let Some(tap) = &self.tap {
+            tap.record(&self.stream, meta, value, &self.erased);
+        }
+    }
+}
+
+/// An operator inside a unit.
+pub(crate) struct Member {
+    pub(crate) name: String,
+    pub(crate) op: Box<dyn DynOperator>,
+    pub(crate) io: Io,
+    pub(crate) in_edges: Vec<Option<(Arc<dyn Edge>, InputMode)>>,
+    pub(crate) outs: Vec<OutPort>,
+    pub(crate) finished: bool,
+}
+
+impl Member {
+    pub(crate) fn new(name: &str, op: Box<dyn DynOperator>, inputs: &[crate::PortDecl], outputs: &[crate::PortDecl], graph: &str) -> Member {
+        let io = Io {
+            now_ns: 0,
+            inputs: inputs
+                .iter()
+                .map(|p| InSlot { value: (p.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false })
+                .collect(),
+            outputs: outputs.iter().map(|p| OutSlot { value: (p.erased.new_value)(), dirty: false }).collect(),
+            finished: false,
+            operator: name.into(),
+        };
+        Member {
+            name: name.into(),
+            op,
+            io,
+            in_edges: vec![None; inputs.len()],
+            outs: outputs.iter().map(|p| OutPort::new(format!("{graph}/{name}/{}", p.name), p.erased)).collect(),
+            finished: false,
+        }
+    }
+}
+
+/// When a unit runs.
+#[derive(Clone, Debug)]
+pub(crate) enum Trigger {
+    /// The clock source, every `step` ns.
+    Clock(u64),
+    /// Every `period` ns.
+    Period(u64),
+    /// When one of these inputs (member, input index) has a pending sample.
+    Inputs(Vec<(usize, usize)>),
+}
+
+/// Loop timing, published on `<graph>/<loop>/diagnostics`.
+pub(crate) struct LoopTiming {
+    pub(crate) deadline_ns: u64,
+    pub(crate) diag: LoopDiagnostics,
+    pub(crate) port: OutPort,
+    pub(crate) last_publish: Instant,
+}
+
+/// A unit of work: one loop group or one operator, run by one thread.
+pub(crate) struct Unit {
+    pub(crate) id: usize,
+    pub(crate) name: String,
+    pub(crate) members: Vec<Member>,
+    pub(crate) trigger: Trigger,
+    pub(crate) latency_ns: u64,
+    /// (producer unit, delayed)
+    pub(crate) deps: Vec<(usize, bool)>,
+    pub(crate) trigger_units: Vec<usize>,
+    pub(crate) signal: Arc<Signal>,
+    pub(crate) timing: Option<LoopTiming>,
+}
+
+/// Shared run settings.
+pub(crate) struct RunCtx {
+    pub(crate) lockstep: bool,
+    pub(crate) promises: Arc<Promises>,
+    pub(crate) stop: Arc<AtomicBool>,
+    /// Stop at this graph time (ns since start in realtime, sim time in lockstep).
+    pub(crate) duration_ns: Option<u64>,
+    pub(crate) start_wall_ns: u64,
+    pub(crate) start_instant: Instant,
+}
+
+/// UNIX time, ns.
+pub(crate) fn wall_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+}
+
+impl Unit {
+    /// Runs one activation at time `t` (`realtime`: every sample is visible).
+    pub(crate) fn activate(&mut self, t: u64, realtime: bool) -> Result<(), OperatorError> {
+        let started = Instant::now();
+        let stamp = if realtime { t } else { t.saturating_add(self.latency_ns) };
+        for m in &mut self.members {
+            if m.finished {
+                continue;
+            }
+            m.io.now_ns = t;
+            for (slot, e) in m.io.inputs.iter_mut().zip(&m.in_edges) {
+                slot.fresh = false;
+                let Some((edge, mode)) = e else { continue };
+                let t_vis = match (realtime, mode) {
+                    (true, _) => Some(u64::MAX),
+                    (false, InputMode::Delayed) => t.checked_sub(1),
+                    (false, _) => Some(t),
+                };
+                if let Some(tv) = t_vis {
+                    if edge.pull(tv, *mode == InputMode::Queued, slot) {
+                        slot.fresh = true;
+                        slot.has = true;
+                    }
+                }
+            }
+            m.op.tick(&mut m.io)?;
+            for (slot, out) in m.io.outputs.iter_mut().zip(m.outs.iter_mut()) {
+                if slot.dirty {
+                    slot.dirty = false;
+                    out.publish(&*slot.value, stamp);
+                }
+            }
+            if m.io.finished {
+                m.finished = true;
+            }
+        }
+        if let Some(timing) = self.timing.as_mut() {
+            let dt = started.elapsed().as_nanos() as u64;
+            let d = &mut timing.diag;
+            d.stamp_ns = t;
+            d.cycles += 1;
+            d.last_cycle_ns = dt;
+            d.max_cycle_ns = d.max_cycle_ns.max(dt);
+            if timing.deadline_ns > 0 && dt > timing.deadline_ns {
+                d.deadline_misses += 1;
+            }
+            if timing.last_publish.elapsed() >= Duration::from_millis(100) {
+                timing.last_publish = Instant::now();
+                let diag = timing.diag.clone();
+                timing.port.publish(&diag, t);
+            }
+        }
+        Ok(())
+    }
+
+    fn all_finished(&self) -> bool {
+        self.members.iter().all(|m| m.finished)
+    }
+
+    fn deps_ready(&self, p: &Promises, t: u64) -> bool {
+        self.deps.iter().all(|&(u, delayed)| {
+            let g = p.get(u);
+            if delayed { g >= t } else { g > t }
+        })
+    }
+
+    fn pending(&self) -> Option<u64> {
+        match &self.trigger {
+            Trigger::Inputs(list) => list
+                .iter()
+                .filter_map(|&(m, i)| self.members[m].in_edges[i].as_ref().and_then(|(e, _)| e.earliest()))
+                .min(),
+            _ => None,
+        }
+    }
+
+    fn trigger_promise(&self, p: &Promises) -> u64 {
+        self.trigger_units.iter().map(|&u| p.get(u)).min().unwrap_or(u64::MAX)
+    }
+
+    fn start_all(&mut self) -> Result<(), OperatorError> {
+        for m in &mut self.members {
+            m.op.start(&mut m.io)?;
+        }
+        Ok(())
+    }
+
+    fn stop_all(&mut self) {
+        for m in &mut self.members {
+            m.op.stop();
+        }
+    }
+
+    /// The unit's thread body.
+    pub(crate) fn run(mut self, ctx: &RunCtx) -> Result<UnitReport, OperatorError> {
+        let r = self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
+        ctx.promises.raise(self.id, u64::MAX);
+        self.stop_all();
+        if r.is_err() {
+            ctx.stop.store(true, Ordering::Release);
+        }
+        r.map(|()| UnitReport {
+            name: self.name.clone(),
+            overflowed: self
+                .members
+                .iter()
+                .flat_map(|m| m.in_edges.iter().flatten().map(|(e, _)| e.overflowed()))
+                .sum(),
+            loop_diag: self.timing.as_ref().map(|t| t.diag.clone()),
+        })
+    }
+
+    fn run_lockstep(&mut self, ctx: &RunCtx) -> Result<(), OperatorError> {
+        let p = &*ctx.promises;
+        let end = ctx.duration_ns.unwrap_or(u64::MAX);
+        let mut next_tick = 0u64;
+        let mut busy_until = 0u64;
+        let mut seen = 0u64;
+        loop {
+            if ctx.stop.load(Ordering::Acquire) || self.all_finished() {
+                return Ok(());
+            }
+            let (t_next, t_act) = match self.trigger {
+                Trigger::Clock(_) | Trigger::Period(_) => (next_tick, Some(next_tick)),
+                Trigger::Inputs(_) => {
+                    let pending = self.pending();
+                    let tg = self.trigger_promise(p);
+                    if pending.is_none() && tg == u64::MAX {
+                        return Ok(());
+                    }
+                    let t_next = busy_until.max(pending.unwrap_or(u64::MAX).min(tg));
+                    (t_next, pending.map(|d| d.max(busy_until)))
+                }
+            };
+            if t_next >= end {
+                return Ok(());
+            }
+            p.raise(self.id, t_next.saturating_add(self.latency_ns));
+            if let Some(t) = t_act {
+                if t < end && self.deps_ready(p, t) {
+                    self.activate(t, false)?;
+                    match self.trigger {
+                        Trigger::Clock(step) => next_tick = t + step,
+                        Trigger::Period(period) => next_tick = t + period,
+                        Trigger::Inputs(_) => busy_until = t + self.latency_ns,
+                    }
+                    continue;
+                }
+            }
+            self.signal.wait(&mut seen, Duration::from_millis(50));
+        }
+    }
+
+    fn run_realtime(&mut self, ctx: &RunCtx) -> Result<(), OperatorError> {
+        let p = &*ctx.promises;
+        let end = ctx.duration_ns.map(|d| ctx.start_instant + Duration::from_nanos(d));
+        let mut seen = 0u64;
+        match self.trigger {
+            Trigger::Clock(period) | Trigger::Period(period) => {
+                let mut next = Instant::now();
+                loop {
+                    if ctx.stop.load(Ordering::Acquire) || self.all_finished() || end.is_some_and(|e| Instant::now() >= e) {
+                        return Ok(());
+                    }
+                    let now = Instant::now();
+                    if next > now {
+                        std::thread::sleep((next - now).min(Duration::from_millis(50)));
+                        continue;
+                    }
+                    self.activate(wall_ns(), true)?;
+                    next += Duration::from_nanos(period);
+                    if Instant::now() > next + Duration::from_nanos(period * 10) {
+                        next = Instant::now(); // far behind: do not burst to catch up
+                    }
+                }
+            }
+            Trigger::Inputs(_) => loop {
+                if ctx.stop.load(Ordering::Acquire) || self.all_finished() || end.is_some_and(|e| Instant::now() >= e) {
+                    return Ok(());
+                }
+                if self.pending().is_some() {
+                    self.activate(wall_ns(), true)?;
+                    continue;
+                }
+                if self.trigger_promise(p) == u64::MAX {
+                    return Ok(());
+                }
+                self.signal.wait(&mut seen, Duration::from_millis(50));
+            },
+        }
+    }
+}
+
+/// What a unit reports when it ends.
+#[derive(Debug, Clone)]
+pub struct UnitReport {
+    /// Unit (loop or operator) name.
+    pub name: String,
+    /// Samples dropped from full input queues.
+    pub overflowed: u64,
+    /// Loop timing, for loop groups.
+    pub loop_diag: Option<LoopDiagnostics>,
+}

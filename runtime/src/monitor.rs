@@ -1,0 +1,1 @@
+//! Monitoring commands: list, echo, hz, record.

@@ -1,0 +1,448 @@
+//! The operator API: ports, parameters, lifecycle hooks.
+
+use std::any::Any;
+use std::marker::PhantomData;
+use std::time::Duration;
+
+use palmflow_messages::{Message, MessageType};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+/// How an input port reads its stream.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputMode {
+    /// Latest value visible at the tick's time (default). Samples in between are skipped.
+    Latest,
+    /// Latest value published strictly *before* the tick's time: a feedback edge (the delay
+    /// element that makes a cycle legal, e.g. the simulator's torque input).
+    Delayed,
+    /// Every sample, in order, one tick per sample (recorders, counters). Bounded in realtime.
+    Queued,
+}
+
+/// A declared, typed input or output port of an operator kind.
+#[derive(Clone, Copy)]
+pub struct PortDecl {
+    /// Port name (`[a-z0-9_]+`), unique among the kind's inputs (outputs).
+    pub name: &'static str,
+    /// Message type.
+    pub ty: MessageType,
+    /// Read mode (inputs only).
+    pub mode: InputMode,
+    /// A required input must be wired (inputs only).
+    pub required: bool,
+    pub(crate) erased: crate::exec::Erased,
+}
+
+impl std::fmt::Debug for PortDecl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PortDecl")
+            .field("name", &self.name)
+            .field("ty", &self.ty.name)
+            .field("mode", &self.mode)
+            .field("required", &self.required)
+            .finish()
+    }
+}
+
+/// Declares a required latest-value input of type `M`.
+pub const fn input<M: Message>(name: &'static str) -> PortDecl {
+    PortDecl {
+        name,
+        ty: MessageType::of::<M>(),
+        mode: InputMode::Latest,
+        required: true,
+        erased: crate::exec::Erased::of::<M>(),
+    }
+}
+
+/// Declares an output of type `M`.
+pub const fn output<M: Message>(name: &'static str) -> PortDecl {
+    PortDecl {
+        name,
+        ty: MessageType::of::<M>(),
+        mode: InputMode::Latest,
+        required: false,
+        erased: crate::exec::Erased::of::<M>(),
+    }
+}
+
+impl PortDecl {
+    /// The input may be left unwired.
+    pub const fn optional(mut self) -> Self {
+        self.required = false;
+        self
+    }
+    /// The input is a feedback edge ([`InputMode::Delayed`]).
+    pub const fn delayed(mut self) -> Self {
+        self.mode = InputMode::Delayed;
+        self
+    }
+    /// Every sample is delivered ([`InputMode::Queued`]).
+    pub const fn queued(mut self) -> Self {
+        self.mode = InputMode::Queued;
+        self
+    }
+}
+
+/// Typed handle of an input port, obtained from [`Setup::input`].
+pub struct Input<M> {
+    pub(crate) index: usize,
+    _m: PhantomData<fn() -> M>,
+}
+
+/// Typed handle of an output port, obtained from [`Setup::output`].
+pub struct Output<M> {
+    pub(crate) index: usize,
+    _m: PhantomData<fn() -> M>,
+}
+
+// Handles are plain indices: copy them freely.
+impl<M> Clone for Input<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for Input<M> {}
+impl<M> Clone for Output<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for Output<M> {}
+
+/// An operator's failure (bad configuration found at construction, or a failed tick).
+#[derive(Debug, thiserror::Error)]
+pub enum OperatorError {
+    /// A port name or type used in code differs from the kind's declaration (a bug in the kind).
+    #[error("operator `{operator}`: {message}")]
+    Port { operator: String, message: String },
+    /// The operator cannot be built from its parameters (e.g. a file it names is missing).
+    #[error("operator `{operator}`: {message}")]
+    Setup { operator: String, message: String },
+    /// A tick failed; the runtime stops the graph.
+    #[error("operator `{operator}`: {message}")]
+    Tick { operator: String, message: String },
+}
+
+/// One parameter problem: `field` broke `rule` with `value`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamIssue {
+    /// Dotted field path inside `params`.
+    pub field: String,
+    /// The rule, e.g. `must be finite and > 0`.
+    pub rule: String,
+    /// The offending value, as text.
+    pub value: String,
+}
+
+/// Collects [`ParamIssue`]s during [`Params::validate`].
+#[derive(Debug, Default)]
+pub struct ParamCheck {
+    pub(crate) issues: Vec<ParamIssue>,
+}
+
+impl ParamCheck {
+    /// Records an issue unless `ok`.
+    pub fn require(&mut self, ok: bool, field: &str, rule: &str, value: impl std::fmt::Display) {
+        if !ok {
+            self.issues.push(ParamIssue { field: field.into(), rule: rule.into(), value: value.to_string() });
+        }
+    }
+    /// `value` is finite.
+    pub fn finite(&mut self, field: &str, value: f64) {
+        self.require(value.is_finite(), field, "must be finite", value);
+    }
+    /// `value` is finite and > 0.
+    pub fn positive(&mut self, field: &str, value: f64) {
+        self.require(value.is_finite() && value > 0.0, field, "must be finite and > 0", value);
+    }
+    /// `value` is finite and >= 0.
+    pub fn non_negative(&mut self, field: &str, value: f64) {
+        self.require(value.is_finite() && value >= 0.0, field, "must be finite and >= 0", value);
+    }
+    /// `lo <= value <= hi`.
+    pub fn in_range(&mut self, field: &str, value: f64, lo: f64, hi: f64) {
+        self.require(
+            value.is_finite() && value >= lo && value <= hi,
+            field,
+            &format!("must be in [{lo}, {hi}]"),
+            value,
+        );
+    }
+    /// Every element finite.
+    pub fn all_finite(&mut self, field: &str, values: &[f64]) {
+        for (i, v) in values.iter().enumerate() {
+            self.require(v.is_finite(), &format!("{field}[{i}]"), "must be finite", v);
+        }
+    }
+    /// Issues found so far.
+    pub fn issues(&self) -> &[ParamIssue] {
+        &self.issues
+    }
+}
+
+/// An operator kind's parameters: `#[serde(deny_unknown_fields, default)]`, defaults in
+/// `Default`, checks in `validate`. NaN is rejected by the loader for every float field already.
+pub trait Params: Serialize + DeserializeOwned + Default + Send + 'static {
+    /// Records every broken rule in `check` (field names as in the YAML).
+    fn validate(&self, check: &mut ParamCheck) {
+        let _ = check;
+    }
+}
+
+/// Parameters of a kind that has none.
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+impl Params for NoParams {}
+
+/// An operator kind. See the crate docs for an example.
+pub trait Operator: Send + Sized + 'static {
+    /// Typed parameters, from the operator's `params:` in the graph file.
+    type Params: Params;
+    /// Input ports.
+    const INPUTS: &'static [PortDecl];
+    /// Output ports.
+    const OUTPUTS: &'static [PortDecl];
+    /// True for the kind that owns time in `clock: lockstep` graphs (the simulator). It must call
+    /// [`Setup::clock_source`] in `new`.
+    const CLOCK_SOURCE: bool = false;
+
+    /// Builds the operator (allocate everything here), taking port handles from `setup`.
+    fn new(params: Self::Params, setup: &mut Setup) -> Result<Self, OperatorError>;
+    /// Called once before the first tick.
+    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let _ = io;
+        Ok(())
+    }
+    /// One activation: read inputs, write outputs. Must not allocate after warm-up.
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
+    /// Called once after the last tick.
+    fn stop(&mut self) {}
+}
+
+/// How an operator outside a loop is activated (set in [`Operator::new`] through [`Setup`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Activation {
+    /// When any of these inputs (indices) has a new sample (default: every non-delayed input).
+    Inputs(Vec<usize>),
+    /// Every `period_ns` of (sim or wall) time.
+    Period(u64),
+    /// The clock source: every `step_ns`.
+    Clock(u64),
+}
+
+/// Construction-time context of an operator: port handles and scheduling declarations.
+pub struct Setup {
+    pub(crate) operator: String,
+    pub(crate) graph: String,
+    pub(crate) inputs: &'static [PortDecl],
+    pub(crate) outputs: &'static [PortDecl],
+    pub(crate) wired: Vec<bool>,
+    pub(crate) period_ns: Option<u64>,
+    pub(crate) clock_step_ns: Option<u64>,
+    pub(crate) latency_ns: u64,
+    pub(crate) triggers: Option<Vec<usize>>,
+}
+
+impl Setup {
+    pub(crate) fn new(
+        operator: &str,
+        graph: &str,
+        inputs: &'static [PortDecl],
+        outputs: &'static [PortDecl],
+        wired: Vec<bool>,
+    ) -> Setup {
+        Setup {
+            operator: operator.into(),
+            graph: graph.into(),
+            inputs,
+            outputs,
+            wired,
+            period_ns: None,
+            clock_step_ns: None,
+            latency_ns: 0,
+            triggers: None,
+        }
+    }
+
+    fn port_err(&self, message: String) -> OperatorError {
+        OperatorError::Port { operator: self.operator.clone(), message }
+    }
+
+    /// This operator's name in the graph.
+    pub fn operator_name(&self) -> &str {
+        &self.operator
+    }
+    /// The graph's name.
+    pub fn graph_name(&self) -> &str {
+        &self.graph
+    }
+
+    /// Handle of the declared input `name` of type `M`.
+    pub fn input<M: Message>(&mut self, name: &str) -> Result<Input<M>, OperatorError> {
+        let Some(index) = self.inputs.iter().position(|p| p.name == name) else {
+            return Err(self.port_err(format!("no input port `{name}` is declared in INPUTS")));
+        };
+        if self.inputs[index].ty.name != M::NAME {
+            return Err(self.port_err(format!(
+                "input `{name}` is declared as {} but used as {}",
+                self.inputs[index].ty.name,
+                M::NAME
+            )));
+        }
+        Ok(Input { index, _m: PhantomData })
+    }
+
+    /// Handle of the declared output `name` of type `M`.
+    pub fn output<M: Message>(&mut self, name: &str) -> Result<Output<M>, OperatorError> {
+        let Some(index) = self.outputs.iter().position(|p| p.name == name) else {
+            return Err(self.port_err(format!("no output port `{name}` is declared in OUTPUTS")));
+        };
+        if self.outputs[index].ty.name != M::NAME {
+            return Err(self.port_err(format!(
+                "output `{name}` is declared as {} but used as {}",
+                self.outputs[index].ty.name,
+                M::NAME
+            )));
+        }
+        Ok(Output { index, _m: PhantomData })
+    }
+
+    /// Whether an (optional) input is wired in the graph.
+    pub fn is_wired<M>(&self, input: &Input<M>) -> bool {
+        self.wired[input.index]
+    }
+
+    /// Runs this operator every `period` of graph time (ignored inside a loop group).
+    pub fn set_period(&mut self, period: Duration) {
+        self.period_ns = Some((period.as_nanos() as u64).max(1));
+    }
+
+    /// Ticks only when one of the inputs given this way has a new sample (default: any
+    /// non-delayed input).
+    pub fn trigger_on<M>(&mut self, input: &Input<M>) {
+        self.triggers.get_or_insert_with(Vec::new).push(input.index);
+    }
+
+    /// Modelled computation latency: in `clock: lockstep` graphs, outputs of a tick at time `t`
+    /// become visible at `t + latency`, the operator is busy until then, and the clock does not
+    /// pass `t + latency` before they arrived. Ignored in `clock: realtime` (the real compute time is
+    /// the latency).
+    pub fn set_latency(&mut self, latency: Duration) {
+        self.latency_ns = latency.as_nanos() as u64;
+    }
+
+    /// Declares this operator the clock source, advancing time by `step` per tick.
+    pub fn clock_source(&mut self, step: Duration) {
+        self.clock_step_ns = Some((step.as_nanos() as u64).max(1));
+    }
+}
+
+/// Metadata of the value held by an input slot.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SampleMeta {
+    /// Publication counter of the stream.
+    pub seq: u64,
+    /// Time at which it became visible (publication time + modelled latency), ns.
+    pub stamp_ns: u64,
+}
+
+pub(crate) struct InSlot {
+    pub(crate) value: Box<dyn Any + Send>,
+    pub(crate) meta: SampleMeta,
+    pub(crate) has: bool,
+    pub(crate) fresh: bool,
+}
+
+pub(crate) struct OutSlot {
+    pub(crate) value: Box<dyn Any + Send>,
+    pub(crate) dirty: bool,
+}
+
+/// The value of an input at this tick.
+pub struct In<'a, M> {
+    /// The latest value.
+    pub value: &'a M,
+    /// Its sequence number and stamp.
+    pub meta: SampleMeta,
+    /// True if it arrived since the previous tick of this operator.
+    pub fresh: bool,
+}
+
+impl<M> std::ops::Deref for In<'_, M> {
+    type Target = M;
+    fn deref(&self) -> &M {
+        self.value
+    }
+}
+
+/// Tick-time context: the time, the inputs, the output slots.
+pub struct Io {
+    pub(crate) now_ns: u64,
+    pub(crate) inputs: Vec<InSlot>,
+    pub(crate) outputs: Vec<OutSlot>,
+    pub(crate) finished: bool,
+    pub(crate) operator: String,
+}
+
+impl Io {
+    /// Time of this activation, ns (sim time in lockstep graphs, UNIX time in realtime graphs).
+    pub fn now_ns(&self) -> u64 {
+        self.now_ns
+    }
+
+    /// The input's latest value, or `None` if nothing has arrived yet (or it is unwired).
+    pub fn read<M: Message>(&self, input: &Input<M>) -> Option<In<'_, M>> {
+        let slot = &self.inputs[input.index];
+        if !slot.has {
+            return None;
+        }
+        let value = slot.value.downcast_ref::<M>().expect("input handle type checked at setup");
+        Some(In { value, meta: slot.meta, fresh: slot.fresh })
+    }
+
+    /// The input's latest value only if it is fresh this tick.
+    pub fn read_fresh<M: Message>(&self, input: &Input<M>) -> Option<&M> {
+        self.read(input).filter(|i| i.fresh).map(|i| i.value)
+    }
+
+    /// The output's slot, to fill in place; it is published after the tick. It still holds the
+    /// previously written value (so a partial update is possible).
+    pub fn write<M: Message>(&mut self, output: &Output<M>) -> &mut M {
+        let slot = &mut self.outputs[output.index];
+        slot.dirty = true;
+        slot.value.downcast_mut::<M>().expect("output handle type checked at setup")
+    }
+
+    /// No more ticks for this operator (a finite source is exhausted); downstream operators
+    /// finish once they have consumed everything.
+    pub fn finish(&mut self) {
+        self.finished = true;
+    }
+
+    /// A tick error naming this operator.
+    pub fn error(&self, message: impl Into<String>) -> OperatorError {
+        OperatorError::Tick { operator: self.operator.clone(), message: message.into() }
+    }
+}
+
+/// Object-safe form of [`Operator`], used by the scheduler.
+pub(crate) trait DynOperator: Send {
+    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError>;
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
+    fn stop(&mut self);
+}
+
+impl<T: Operator> DynOperator for T {
+    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        Operator::start(self, io)
+    }
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        Operator::tick(self, io)
+    }
+    fn stop(&mut self) {
+        Operator::stop(self)
+    }
+}

@@ -1,0 +1,4 @@
+name: toy
+clock: realtime
+operators:
+  src: { kind: toy_source, params: { period_s: fast } }

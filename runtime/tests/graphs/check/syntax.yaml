@@ -1,0 +1,3 @@
+name: toy
+operators:
+  plant: { kind: toy_plant, inputs: [1, 2 }
