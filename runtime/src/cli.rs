@@ -28,6 +28,38 @@ enum Command {
         /// Graph file.
         file: PathBuf,
     },
+    /// Run a graph (the operators of one machine, or all of it).
+    Launch(LaunchArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct LaunchArgs {
+    /// Graph file.
+    file: PathBuf,
+    /// Run only the operators placed on this machine; the rest is reached over Zenoh.
+    #[arg(long)]
+    machine: Option<String>,
+    /// Override a placement: `op=machine` (repeatable).
+    #[arg(long = "place", value_parser = Overrides::parse_place)]
+    place: Vec<(String, String)>,
+    /// Override a parameter: `op.param=value`, value in YAML (repeatable).
+    #[arg(long = "set", value_parser = Overrides::parse_set)]
+    set: Vec<(String, String, String)>,
+    /// Stop after this much graph time (`10s`, `500ms`; sim time in lockstep graphs).
+    #[arg(long, value_parser = crate::graph::parse_duration)]
+    duration: Option<u64>,
+    /// Zenoh endpoint to listen on (repeatable; overrides the machine's config file).
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Zenoh endpoint to connect to (repeatable; overrides the machine's config file).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// No Zenoh session at all (in-process only; needs the whole graph in this process).
+    #[arg(long)]
+    no_zenoh: bool,
+    /// Record every stream produced by this process to an MCAP file (sorted by graph time).
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 /// Runs the CLI with `registry`. `extra` handles subcommands the runtime does not know (given
@@ -62,6 +94,7 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Command::Launch(args) => launch(args, reg),
         Command::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
                 print!("{}", crate::mermaid::mermaid(&g, reg));
@@ -72,5 +105,97 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+    }
+}
+
+/// Default endpoint of a single-machine launch (and of monitors without `--connect`).
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+/// Installs the log subscriber (`RUST_LOG` overrides; default warnings, runtime info).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,palmflow_runtime=info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+/// A flag set on Ctrl-C or SIGTERM.
+pub fn stop_on_signal() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop.clone();
+    let _ = std::thread::Builder::new().name("signals".into()).spawn(move || {
+        let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
+        rt.block_on(async move {
+            #[cfg(unix)]
+            {
+                let mut term = match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                    Ok(t) => t,
+                    Err(_) => return,
+                };
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {},
+                    _ = term.recv() => {},
+                }
+            }
+            #[cfg(not(unix))]
+            let _ = tokio::signal::ctrl_c().await;
+            s2.store(true, std::sync::atomic::Ordering::Release);
+        });
+    });
+    stop
+}
+
+fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
+    init_logging();
+    let ov = Overrides { place: args.place.clone(), set: args.set.clone() };
+    let graph = match load_file(&args.file, reg, &ov) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let machine_file = match &args.machine {
+        Some(m) => graph.machines.iter().find(|x| &x.name == m).and_then(|x| x.zenoh.clone()),
+        None if graph.machines.len() == 1 => graph.machines[0].zenoh.clone(),
+        None => None,
+    };
+    let session = if args.no_zenoh {
+        None
+    } else {
+        let mut cfg = crate::transport::SessionConfig {
+            file: machine_file.clone(),
+            listen: args.listen.clone(),
+            connect: args.connect.clone(),
+            lease_ns: graph.lease_ns,
+        };
+        if cfg.file.is_none() && cfg.listen.is_empty() && cfg.connect.is_empty() {
+            // one machine, no configuration: listen on loopback so monitors can attach
+            match std::net::TcpListener::bind("127.0.0.1:7447") {
+                Ok(l) => {
+                    drop(l);
+                    cfg.listen = vec![DEFAULT_ENDPOINT.into()];
+                }
+                Err(_) => tracing::warn!("{DEFAULT_ENDPOINT} is taken: running without a listening endpoint (give --listen to attach monitors)"),
+            }
+        }
+        Some(cfg)
+    };
+    let opts = crate::launch::LaunchOptions {
+        machine: args.machine.clone(),
+        duration_ns: args.duration,
+        session,
+        record: args.record.clone(),
+        stop: Some(stop_on_signal()),
+        ready_timeout: None,
+    };
+    match crate::launch::launch(graph, reg, &opts) {
+        Ok(report) => {
+            eprintln!("palmflow: summary {}", serde_json::to_string(&report).unwrap_or_default());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("palmflow: {e}");
+            ExitCode::FAILURE
+        }
     }
 }

@@ -254,7 +254,6 @@ impl OutPort {
 
 /// An operator inside a unit.
 pub(crate) struct Member {
-    pub(crate) name: String,
     pub(crate) op: Box<dyn DynOperator>,
     pub(crate) io: Io,
     pub(crate) in_edges: Vec<Option<(Arc<dyn Edge>, InputMode)>>,
@@ -275,7 +274,6 @@ impl Member {
             operator: name.into(),
         };
         Member {
-            name: name.into(),
             op,
             io,
             in_edges: vec![None; inputs.len()],
@@ -286,14 +284,31 @@ impl Member {
 }
 
 /// When a unit runs.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub(crate) enum Trigger {
     /// The clock source, every `step` ns.
     Clock(u64),
     /// Every `period` ns.
     Period(u64),
-    /// When one of these inputs (member, input index) has a pending sample.
-    Inputs(Vec<(usize, usize)>),
+    /// When one of these has a pending sample.
+    Inputs(Vec<TriggerSrc>),
+}
+
+/// A trigger of a unit.
+pub(crate) enum TriggerSrc {
+    /// Input `1` of member `0`.
+    Member(usize, usize),
+    /// A dedicated edge (a loop's trigger stream), drained into its slot at each activation.
+    Own(Arc<dyn Edge>, InSlot),
+}
+
+impl std::fmt::Debug for TriggerSrc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TriggerSrc::Member(m, i) => write!(f, "Member({m}, {i})"),
+            TriggerSrc::Own(..) => write!(f, "Own"),
+        }
+    }
 }
 
 /// Loop timing, published on `<graph>/<loop>/diagnostics`.
@@ -325,7 +340,6 @@ pub(crate) struct RunCtx {
     pub(crate) stop: Arc<AtomicBool>,
     /// Stop at this graph time (ns since start in realtime, sim time in lockstep).
     pub(crate) duration_ns: Option<u64>,
-    pub(crate) start_wall_ns: u64,
     pub(crate) start_instant: Instant,
 }
 
@@ -339,6 +353,13 @@ impl Unit {
     pub(crate) fn activate(&mut self, t: u64, realtime: bool) -> Result<(), OperatorError> {
         let started = Instant::now();
         let stamp = if realtime { t } else { t.saturating_add(self.latency_ns) };
+        if let Trigger::Inputs(srcs) = &mut self.trigger {
+            for src in srcs {
+                if let TriggerSrc::Own(edge, slot) = src {
+                    edge.pull(if realtime { u64::MAX } else { t }, false, slot);
+                }
+            }
+        }
         for m in &mut self.members {
             if m.finished {
                 continue;
@@ -404,7 +425,10 @@ impl Unit {
         match &self.trigger {
             Trigger::Inputs(list) => list
                 .iter()
-                .filter_map(|&(m, i)| self.members[m].in_edges[i].as_ref().and_then(|(e, _)| e.earliest()))
+                .filter_map(|src| match src {
+                    TriggerSrc::Member(m, i) => self.members[*m].in_edges[*i].as_ref().and_then(|(e, _)| e.earliest()),
+                    TriggerSrc::Own(e, _) => e.earliest(),
+                })
                 .min(),
             _ => None,
         }
@@ -414,7 +438,7 @@ impl Unit {
         self.trigger_units.iter().map(|&u| p.get(u)).min().unwrap_or(u64::MAX)
     }
 
-    fn start_all(&mut self) -> Result<(), OperatorError> {
+    pub(crate) fn start_all(&mut self) -> Result<(), OperatorError> {
         for m in &mut self.members {
             m.op.start(&mut m.io)?;
         }

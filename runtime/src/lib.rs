@@ -70,10 +70,12 @@
 pub mod cli;
 pub mod exec;
 pub mod graph;
+pub mod launch;
 pub mod mermaid;
 pub mod monitor;
 pub mod node;
 mod operator;
+pub mod record;
 mod registry;
 #[doc(hidden)]
 pub mod toy;

@@ -222,17 +222,6 @@ pub trait Operator: Send + Sized + 'static {
     fn stop(&mut self) {}
 }
 
-/// How an operator outside a loop is activated (set in [`Operator::new`] through [`Setup`]).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) enum Activation {
-    /// When any of these inputs (indices) has a new sample (default: every non-delayed input).
-    Inputs(Vec<usize>),
-    /// Every `period_ns` of (sim or wall) time.
-    Period(u64),
-    /// The clock source: every `step_ns`.
-    Clock(u64),
-}
-
 /// Construction-time context of an operator: port handles and scheduling declarations.
 pub struct Setup {
     pub(crate) operator: String,

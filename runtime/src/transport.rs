@@ -1,1 +1,221 @@
-//! Zenoh transport.
+//! Zenoh transport: one session per process, publishers per output stream, subscribers per
+//! remote input stream, liveliness tokens, and the promise channel of lockstep graphs.
+//!
+//! Keys: streams `<graph>/<operator>/<port>`; runtime-internal keys live under the verbatim chunk
+//! `@pf` (`<graph>/@pf/op/<machine>/<operator>/<kind>`, `<graph>/@pf/stream/<operator>/<port>/<type>`,
+//! `<graph>/@pf/ready/<machine>`, `<graph>/@pf/g/<unit>`), so `**` subscriptions of monitors never
+//! see them.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::{Config, Session, Wait};
+
+use crate::exec::RemoteSink;
+
+/// Transport failures.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// Bad Zenoh configuration.
+    #[error("zenoh configuration {what}: {reason}")]
+    Config { what: String, reason: String },
+    /// Session could not open.
+    #[error("cannot open the zenoh session: {0}; check the listen/connect endpoints")]
+    Open(String),
+    /// A declaration failed.
+    #[error("zenoh declaration on `{key}` failed: {reason}")]
+    Declare { key: String, reason: String },
+    /// Peers did not show up.
+    #[error("timed out after {secs} s waiting for machines {missing:?} to come up (start `palmflow launch --machine NAME` on each)")]
+    NotReady { secs: u64, missing: Vec<String> },
+}
+
+/// How to open the session.
+#[derive(Debug, Clone, Default)]
+pub struct SessionConfig {
+    /// A Zenoh JSON5 configuration file (the machine's `zenoh:` in the graph).
+    pub file: Option<PathBuf>,
+    /// Endpoints to listen on (override the file), e.g. `tcp/127.0.0.1:7447`.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (override the file).
+    pub connect: Vec<String>,
+    /// `transport/link/tx/lease`, ns.
+    pub lease_ns: Option<u64>,
+}
+
+fn json_list(v: &[String]) -> String {
+    serde_json::to_string(v).unwrap_or_else(|_| "[]".into())
+}
+
+/// Opens the process's (only) Zenoh session: a peer, multicast scouting off unless the file
+/// says otherwise, explicit endpoints.
+pub fn open_session(cfg: &SessionConfig) -> Result<Session, TransportError> {
+    let cerr = |what: &str, e: zenoh::Error| TransportError::Config { what: what.into(), reason: e.to_string() };
+    let mut config = match &cfg.file {
+        Some(p) => Config::from_file(p).map_err(|e| cerr(&p.display().to_string(), e))?,
+        None => {
+            let mut c = Config::default();
+            c.insert_json5("mode", "\"peer\"").map_err(|e| cerr("mode", e))?;
+            c.insert_json5("scouting/multicast/enabled", "false").map_err(|e| cerr("scouting", e))?;
+            c.insert_json5("listen/endpoints", "[]").map_err(|e| cerr("listen", e))?;
+            c
+        }
+    };
+    if !cfg.listen.is_empty() {
+        config.insert_json5("listen/endpoints", &json_list(&cfg.listen)).map_err(|e| cerr("listen", e))?;
+    }
+    if !cfg.connect.is_empty() {
+        config.insert_json5("connect/endpoints", &json_list(&cfg.connect)).map_err(|e| cerr("connect", e))?;
+    }
+    if let Some(lease) = cfg.lease_ns {
+        let ms = (lease / 1_000_000).max(100);
+        config.insert_json5("transport/link/tx/lease", &ms.to_string()).map_err(|e| cerr("lease", e))?;
+        let keep_alive = 4;
+        config.insert_json5("transport/link/tx/keep_alive", &keep_alive.to_string()).map_err(|e| cerr("keep_alive", e))?;
+    }
+    zenoh::open(config).wait().map_err(|e| TransportError::Open(e.to_string()))
+}
+
+/// QoS of a stream.
+#[derive(Debug, Clone, Copy)]
+pub struct StreamQos {
+    /// Zenoh priority.
+    pub priority: Priority,
+    /// Drop (latest-value streams in realtime) or Block (lockstep: no loss allowed).
+    pub congestion: CongestionControl,
+}
+
+/// Publisher of one stream: encodes only when someone listens (matching status) unless a remote
+/// operator consumes it.
+pub(crate) struct ZenohSink {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    matching: Arc<AtomicBool>,
+    always: bool,
+    _listener: Option<zenoh::matching::MatchingListener<()>>,
+}
+
+impl ZenohSink {
+    pub(crate) fn new(session: &Session, key: &str, qos: StreamQos, always: bool) -> Result<ZenohSink, TransportError> {
+        let derr = |e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
+        let publisher = session
+            .declare_publisher(key.to_owned())
+            .priority(qos.priority)
+            .congestion_control(qos.congestion)
+            .express(true)
+            .wait()
+            .map_err(derr)?;
+        let matching = Arc::new(AtomicBool::new(publisher.matching_status().wait().map(|m| m.matching()).unwrap_or(true)));
+        let m2 = matching.clone();
+        let listener = publisher
+            .matching_listener()
+            .callback(move |s| m2.store(s.matching(), Ordering::Release))
+            .wait()
+            .map_err(derr)?;
+        Ok(ZenohSink { publisher, matching, always, _listener: Some(listener) })
+    }
+}
+
+impl RemoteSink for ZenohSink {
+    fn wanted(&self) -> bool {
+        self.always || self.matching.load(Ordering::Acquire)
+    }
+    fn send(&mut self, bytes: &[u8]) {
+        if let Err(e) = self.publisher.put(bytes.to_vec()).wait() {
+            tracing::warn!("put on {} failed: {e}", self.publisher.key_expr());
+        }
+    }
+}
+
+/// Counters of a received stream.
+#[derive(Debug, Default)]
+pub struct StreamStats {
+    /// Samples accepted.
+    pub received: AtomicU64,
+    /// Samples dropped as malformed (bad bytes, wrong type or schema).
+    pub malformed: AtomicU64,
+    /// Sequence numbers skipped (lost samples).
+    pub gaps: AtomicU64,
+    /// Samples that arrived with a sequence number not above the previous one.
+    pub reordered: AtomicU64,
+    pub(crate) last_seq: Mutex<Option<u64>>,
+    pub(crate) last_log: Mutex<Option<Instant>>,
+}
+
+impl StreamStats {
+    /// Records a sequence number.
+    pub(crate) fn seq(&self, seq: u64) {
+        self.received.fetch_add(1, Ordering::Relaxed);
+        let mut last = self.last_seq.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(prev) = *last {
+            if seq > prev + 1 {
+                self.gaps.fetch_add(seq - prev - 1, Ordering::Relaxed);
+            } else if seq <= prev {
+                self.reordered.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        *last = Some(seq);
+    }
+    /// Counts a malformed sample and logs at most once per second.
+    pub(crate) fn malformed(&self, key: &str, err: &dyn std::fmt::Display) {
+        let n = self.malformed.fetch_add(1, Ordering::Relaxed) + 1;
+        let mut last = self.last_log.lock().unwrap_or_else(|e| e.into_inner());
+        if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            *last = Some(Instant::now());
+            tracing::warn!("stream {key}: dropped malformed sample ({n} so far): {err}");
+        }
+    }
+}
+
+/// Liveliness key of an operator.
+pub fn op_token(graph: &str, machine: &str, op: &str, kind: &str) -> String {
+    format!("{graph}/@pf/op/{machine}/{op}/{kind}")
+}
+
+/// Liveliness key of a stream (type name with `/` as `:`).
+pub fn stream_token(graph: &str, op: &str, port: &str, ty: &str) -> String {
+    format!("{graph}/@pf/stream/{op}/{port}/{}", ty.replace('/', ":"))
+}
+
+/// Liveliness key of a ready machine.
+pub fn ready_token(graph: &str, machine: &str) -> String {
+    format!("{graph}/@pf/ready/{machine}")
+}
+
+/// Key of a unit's promise.
+pub fn promise_key(graph: &str, unit: &str) -> String {
+    format!("{graph}/@pf/g/{unit}")
+}
+
+/// Keys of live liveliness tokens matching `key_expr`.
+pub fn live_tokens(session: &Session, key_expr: &str, timeout: Duration) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Ok(replies) = session.liveliness().get(key_expr.to_owned()).timeout(timeout).wait() {
+        while let Ok(reply) = replies.recv() {
+            if let Ok(sample) = reply.result() {
+                out.push(sample.key_expr().as_str().to_owned());
+            }
+        }
+    }
+    out.sort();
+    out.dedup();
+    out
+}
+
+/// Waits until every machine in `machines` has declared its ready token.
+pub fn wait_ready(session: &Session, graph: &str, machines: &[String], timeout: Duration) -> Result<(), TransportError> {
+    let start = Instant::now();
+    loop {
+        let live = live_tokens(session, &format!("{graph}/@pf/ready/*"), Duration::from_millis(500));
+        let missing: Vec<String> = machines.iter().filter(|m| !live.contains(&ready_token(graph, m))).cloned().collect();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        if start.elapsed() > timeout {
+            return Err(TransportError::NotReady { secs: timeout.as_secs(), missing });
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

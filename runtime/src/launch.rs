@@ -1,0 +1,621 @@
+//! Building a process from a validated graph: the units placed on this machine, in-process edges,
+//! Zenoh publishers and subscribers for streams that cross machines, the promise channel, and the
+//! unit threads.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use palmflow_messages::LoopDiagnostics;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::{Session, Wait};
+
+use crate::exec::{Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit, UnitReport};
+use crate::graph::{ClockMode, Graph};
+use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
+use crate::record::MemoryRecorder;
+use crate::registry::Registry;
+use crate::transport::{self, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
+
+/// Launch failures.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// An operator failed to build or to tick.
+    #[error(transparent)]
+    Operator(#[from] OperatorError),
+    /// Zenoh failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The graph cannot run as asked.
+    #[error("{0}")]
+    Plan(String),
+    /// Recording failed.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+}
+
+/// How to launch.
+#[derive(Debug, Clone, Default)]
+pub struct LaunchOptions {
+    /// Run only the operators placed on this machine (None: the whole graph).
+    pub machine: Option<String>,
+    /// Stop after this much graph time, ns (sim time in lockstep, wall time in realtime).
+    pub duration_ns: Option<u64>,
+    /// Zenoh session (None: in-process only, nothing is visible from outside).
+    pub session: Option<SessionConfig>,
+    /// Record every stream produced here to this MCAP file (sorted, deterministic).
+    pub record: Option<PathBuf>,
+    /// Set to stop the graph from outside.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// How long to wait for the other machines (default 60 s).
+    pub ready_timeout: Option<Duration>,
+}
+
+/// Counters of one stream received over Zenoh.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StreamReport {
+    /// Key.
+    pub key: String,
+    /// Accepted samples.
+    pub received: u64,
+    /// Dropped malformed samples.
+    pub malformed: u64,
+    /// Lost samples (sequence gaps).
+    pub gaps: u64,
+    /// Out-of-order samples.
+    pub reordered: u64,
+}
+
+/// What a finished launch reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LaunchReport {
+    /// Units that ran here.
+    pub units: Vec<UnitSummary>,
+    /// Streams received from other processes.
+    pub streams: Vec<StreamReport>,
+    /// Wall time, s.
+    pub wall_s: f64,
+}
+
+/// Summary of one unit.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UnitSummary {
+    /// Name.
+    pub name: String,
+    /// Samples dropped from full input queues (realtime only).
+    pub overflowed: u64,
+    /// Loop cycles.
+    pub cycles: Option<u64>,
+    /// Loop deadline misses.
+    pub deadline_misses: Option<u64>,
+    /// Longest loop cycle, ns.
+    pub max_cycle_ns: Option<u64>,
+}
+
+struct UnitPlan {
+    name: String,
+    members: Vec<usize>,
+    loop_idx: Option<usize>,
+}
+
+/// Units of the graph: one per loop group, one per other operator (same on every machine).
+fn plan_units(graph: &Graph) -> (Vec<UnitPlan>, Vec<usize>) {
+    let mut units: Vec<UnitPlan> = Vec::new();
+    let mut unit_of = vec![0; graph.operators.len()];
+    for (i, op) in graph.operators.iter().enumerate() {
+        match &op.loop_name {
+            Some(l) => {
+                let li = graph.loops.iter().position(|x| &x.name == l).expect("validated");
+                let u = match units.iter().position(|u| u.loop_idx == Some(li)) {
+                    Some(u) => u,
+                    None => {
+                        units.push(UnitPlan { name: l.clone(), members: graph.loops[li].members.clone(), loop_idx: Some(li) });
+                        units.len() - 1
+                    }
+                };
+                unit_of[i] = u;
+            }
+            None => {
+                units.push(UnitPlan { name: op.name.clone(), members: vec![i], loop_idx: None });
+                unit_of[i] = units.len() - 1;
+            }
+        }
+    }
+    (units, unit_of)
+}
+
+/// The units placed on one machine, wired and ready to run.
+pub struct Prepared {
+    pub(crate) units: Vec<Unit>,
+    pub(crate) promises: Arc<Promises>,
+    pub(crate) lockstep: bool,
+    recorder: Option<Arc<MemoryRecorder>>,
+    session: Option<Session>,
+    keep: Vec<Box<dyn std::any::Any + Send>>,
+    stats: Vec<(String, Arc<StreamStats>)>,
+    remote_machines: Vec<String>,
+    graph_name: String,
+    machine: String,
+}
+
+struct RemoteInput {
+    erased: Erased,
+    targets: Vec<(Arc<dyn crate::exec::Edge>, Arc<Signal>)>,
+}
+
+/// Builds the process for `opts.machine` (operators are constructed here: `new` runs).
+pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result<Prepared, LaunchError> {
+    let lockstep = graph.clock == ClockMode::Lockstep;
+    let machine = match &opts.machine {
+        Some(m) => {
+            if !graph.machines.iter().any(|x| &x.name == m) {
+                let known: Vec<&str> = graph.machines.iter().map(|x| x.name.as_str()).collect();
+                return Err(LaunchError::Plan(format!("--machine {m}: the graph defines machines {}", known.join(", "))));
+            }
+            Some(m.clone())
+        }
+        None => None,
+    };
+    let local = |op: &crate::graph::OperatorDef| machine.as_ref().is_none_or(|m| &op.machine == m);
+    let (plans, unit_of) = plan_units(&graph);
+    let n_units = plans.len();
+    let clock_op = graph.operators.iter().position(|o| reg.kind(&o.kind).is_some_and(|k| k.clock_source));
+    let clock_unit = clock_op.map(|i| unit_of[i]);
+    let is_local_unit: Vec<bool> = plans.iter().map(|u| u.members.iter().any(|&m| local(&graph.operators[m]))).collect();
+    let remote_units_exist = is_local_unit.iter().any(|l| !l);
+    let mut remote_machines: Vec<String> = graph.operators.iter().filter(|o| !local(o)).map(|o| o.machine.clone()).collect();
+    remote_machines.sort();
+    remote_machines.dedup();
+
+    // 1. build operators
+    let signals: Vec<Arc<Signal>> = (0..n_units).map(|_| Arc::new(Signal::default())).collect();
+    let mut units: Vec<Unit> = Vec::new();
+    let mut unit_index: BTreeMap<usize, usize> = BTreeMap::new(); // global unit -> local index
+    let mut member_at: BTreeMap<usize, (usize, usize)> = BTreeMap::new(); // op -> (local unit, member)
+    let mut setups: BTreeMap<usize, Setup> = BTreeMap::new();
+    for (gu, plan) in plans.iter().enumerate() {
+        if !is_local_unit[gu] {
+            continue;
+        }
+        let mut members = Vec::new();
+        for &oi in &plan.members {
+            let op = &mut graph.operators[oi];
+            let kind = reg.kind(&op.kind).expect("validated kind");
+            let wired: Vec<bool> = kind.inputs.iter().map(|d| op.inputs.iter().any(|e| e.port == d.name)).collect();
+            let mut setup = Setup::new(&op.name, &graph.name, kind.inputs, kind.outputs, wired);
+            let params = op.params.take().ok_or_else(|| LaunchError::Plan(format!("operator `{}` has no parameters", op.name)))?;
+            let built = (kind.build)(params, &mut setup)?;
+            if kind.clock_source && setup.clock_step_ns.is_none() {
+                return Err(LaunchError::Plan(format!("operator `{}` (kind `{}`) is a clock source but did not call Setup::clock_source", op.name, kind.name)));
+            }
+            member_at.insert(oi, (units.len(), members.len()));
+            members.push(Member::new(&op.name, built, kind.inputs, kind.outputs, &graph.name));
+            setups.insert(oi, setup);
+        }
+        unit_index.insert(gu, units.len());
+        units.push(Unit {
+            id: gu,
+            name: plan.name.clone(),
+            members,
+            trigger: Trigger::Inputs(Vec::new()),
+            latency_ns: 0,
+            deps: Vec::new(),
+            trigger_units: Vec::new(),
+            signal: signals[gu].clone(),
+            timing: None,
+        });
+    }
+
+    // 2. edges
+    let cap = |mode: InputMode| match (lockstep, mode) {
+        (true, _) => usize::MAX,
+        (false, InputMode::Queued) => 1 << 16,
+        (false, _) => 4,
+    };
+    let mut remote_inputs: BTreeMap<String, RemoteInput> = BTreeMap::new();
+    let mut connect = |graph: &Graph, units: &mut Vec<Unit>, producer_op: usize, port: &str, edge: Arc<dyn crate::exec::Edge>, consumer_gu: usize, erased: Erased| {
+        let sig = signals[consumer_gu].clone();
+        if let Some(&(lu, m)) = member_at.get(&producer_op) {
+            let kind = reg.kind(&graph.operators[producer_op].kind).expect("validated");
+            let o = kind.outputs.iter().position(|p| p.name == port).expect("validated port");
+            units[lu].members[m].outs[o].local.push((edge, sig));
+        } else {
+            let key = format!("{}/{}/{}", graph.name, graph.operators[producer_op].name, port);
+            remote_inputs.entry(key).or_insert_with(|| RemoteInput { erased, targets: Vec::new() }).targets.push((edge, sig));
+        }
+    };
+    for (&oi, &(lu, m)) in &member_at.clone() {
+        let op = &graph.operators[oi];
+        let kind = reg.kind(&op.kind).expect("validated");
+        let gu = unit_of[oi];
+        for e in op.inputs.clone() {
+            let decl = &kind.inputs[e.port_index];
+            let edge = (decl.erased.new_edge)(cap(e.mode));
+            units[lu].members[m].in_edges[e.port_index] = Some((edge.clone(), e.mode));
+            let p = graph.op_index(&e.from.operator).expect("validated");
+            if unit_of[p] != gu {
+                units[lu].deps.push((unit_of[p], e.mode == InputMode::Delayed));
+            }
+            connect(&graph, &mut units, p, &e.from.port, edge, gu, decl.erased);
+        }
+    }
+
+    // 3. triggers, latency, loop timing
+    for lu in 0..units.len() {
+        let gu = units[lu].id;
+        let plan = &plans[gu];
+        if let Some(li) = plan.loop_idx {
+            let lp = &graph.loops[li];
+            let p = graph.op_index(&lp.trigger.operator).expect("validated");
+            let kind = reg.kind(&graph.operators[p].kind).expect("validated");
+            let decl = kind.output(&lp.trigger.port).expect("validated");
+            let edge = (decl.erased.new_edge)(cap(InputMode::Latest));
+            connect(&graph, &mut units, p, &lp.trigger.port, edge.clone(), gu, decl.erased);
+            let slot = InSlot { value: (decl.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false };
+            units[lu].trigger = Trigger::Inputs(vec![TriggerSrc::Own(edge, slot)]);
+            units[lu].trigger_units = vec![unit_of[p]];
+            units[lu].deps.push((unit_of[p], false));
+            let mut port = OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
+            port.seq = 0;
+            units[lu].timing = Some(LoopTiming {
+                deadline_ns: lp.deadline_ns.unwrap_or(0),
+                diag: LoopDiagnostics { deadline_ns: lp.deadline_ns.unwrap_or(0), ..Default::default() },
+                port,
+                last_publish: Instant::now(),
+            });
+        } else {
+            let oi = plan.members[0];
+            let setup = &setups[&oi];
+            let op = &graph.operators[oi];
+            units[lu].latency_ns = if lockstep { setup.latency_ns } else { 0 };
+            if let Some(step) = setup.clock_step_ns {
+                units[lu].trigger = Trigger::Clock(step);
+            } else if let Some(period) = setup.period_ns {
+                units[lu].trigger = Trigger::Period(period);
+                if lockstep {
+                    if let Some(cu) = clock_unit {
+                        units[lu].deps.push((cu, true));
+                    }
+                }
+            } else {
+                let wanted: Vec<usize> = match &setup.triggers {
+                    Some(t) => t.clone(),
+                    None => op.inputs.iter().filter(|e| e.mode != InputMode::Delayed).map(|e| e.port_index).collect(),
+                };
+                let srcs: Vec<usize> = wanted.into_iter().filter(|&i| units[lu].members[0].in_edges[i].is_some()).collect();
+                if srcs.is_empty() {
+                    return Err(LaunchError::Plan(format!(
+                        "operator `{}` has no wired trigger input and no period; call Setup::set_period in its kind, or wire an input",
+                        op.name
+                    )));
+                }
+                units[lu].trigger_units = srcs
+                    .iter()
+                    .filter_map(|&i| op.inputs.iter().find(|e| e.port_index == i))
+                    .map(|e| unit_of[graph.op_index(&e.from.operator).expect("validated")])
+                    .collect();
+                units[lu].trigger = Trigger::Inputs(srcs.into_iter().map(|i| TriggerSrc::Member(0, i)).collect());
+            }
+        }
+        // a dependency on a unit both ways keeps the stricter (non-delayed) form
+        let mut deps = std::mem::take(&mut units[lu].deps);
+        deps.sort();
+        deps.dedup_by(|b, a| a.0 == b.0);
+        units[lu].deps = deps.into_iter().filter(|(u, _)| *u != gu).collect();
+    }
+
+    // 4. promises
+    let mut promises = Promises::new(n_units);
+    for u in &units {
+        for &(d, _) in &u.deps {
+            promises.add_dependent(d, u.signal.clone());
+        }
+        for &d in &u.trigger_units {
+            promises.add_dependent(d, u.signal.clone());
+        }
+    }
+    let promises = Arc::new(promises);
+
+    // 5. recorder
+    let recorder = opts.record.as_ref().map(|_| Arc::new(MemoryRecorder::default()));
+    if let Some(rec) = &recorder {
+        for (&oi, &(lu, m)) in &member_at {
+            let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
+            for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
+                rec.types.lock().unwrap_or_else(|e| e.into_inner()).insert(out.stream.clone(), kind.outputs[o].ty.name);
+                out.tap = Some(rec.clone() as Arc<dyn crate::exec::Tap>);
+            }
+        }
+    }
+
+    // 6. zenoh
+    let mut keep: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
+    let mut stats = Vec::new();
+    let mut session_out = None;
+    if let Some(scfg) = &opts.session {
+        let session = transport::open_session(scfg)?;
+        let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
+        // consumers of each stream, for QoS and "always send"
+        let consumer_ops = |p: usize, port: &str| -> Vec<usize> {
+            let name = &graph.operators[p].name;
+            graph
+                .operators
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.inputs.iter().any(|e| &e.from.operator == name && e.from.port == port))
+                .map(|(i, _)| i)
+                .chain(graph.loops.iter().filter(|l| &l.trigger.operator == name && l.trigger.port == port).flat_map(|l| l.members.clone()))
+                .collect()
+        };
+        let unit_priority: Vec<Priority> = (0..n_units)
+            .map(|gu| {
+                let rt = plans[gu].loop_idx.is_some()
+                    || plans[gu].members.iter().any(|&p| {
+                        let kind = reg.kind(&graph.operators[p].kind).expect("validated");
+                        kind.outputs.iter().any(|o| consumer_ops(p, o.name).iter().any(|&c| graph.operators[c].loop_name.is_some()))
+                    });
+                if rt { Priority::RealTime } else { Priority::DataHigh }
+            })
+            .collect();
+        let data_cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
+        let mut has_remote_consumer = vec![false; n_units];
+        for (&oi, &(lu, m)) in &member_at {
+            let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
+            let gu = unit_of[oi];
+            for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
+                let always = consumer_ops(oi, kind.outputs[o].name).iter().any(|&c| !local(&graph.operators[c]));
+                has_remote_consumer[gu] |= always;
+                let qos = StreamQos { priority: unit_priority[gu], congestion: data_cc };
+                out.remote = Some(Box::new(ZenohSink::new(&session, &out.stream.clone(), qos, always)?));
+            }
+        }
+        for u in units.iter_mut() {
+            let prio = unit_priority[u.id];
+            if let Some(t) = u.timing.as_mut() {
+                let key = t.port.stream.clone();
+                t.port.remote = Some(Box::new(ZenohSink::new(&session, &key, StreamQos { priority: prio, congestion: CongestionControl::Drop }, false)?));
+            }
+        }
+        // remote inputs
+        for (key, ri) in remote_inputs {
+            let st = Arc::new(StreamStats::default());
+            stats.push((key.clone(), st.clone()));
+            let scratch = Mutex::new((ri.erased.new_value)());
+            let erased = ri.erased;
+            let targets = ri.targets;
+            let k2 = key.clone();
+            let sub = session
+                .declare_subscriber(key.clone())
+                .callback(move |sample| {
+                    let bytes = sample.payload().to_bytes();
+                    let mut v = scratch.lock().unwrap_or_else(|e| e.into_inner());
+                    match (erased.decode)(&bytes, &mut **v) {
+                        Ok(meta) => {
+                            st.seq(meta.seq);
+                            let meta = SampleMeta { seq: meta.seq, stamp_ns: meta.stamp_ns };
+                            for (edge, sig) in &targets {
+                                edge.push(&**v, meta);
+                                sig.notify();
+                            }
+                        }
+                        Err(e) => st.malformed(&k2, &e),
+                    }
+                })
+                .wait()
+                .map_err(|e| derr(&key, e))?;
+            keep.push(Box::new(sub));
+        }
+        // promises: publish ours where someone remote depends on them, receive theirs
+        for u in &units {
+            let publish = has_remote_consumer[u.id] || (clock_unit == Some(u.id) && remote_units_exist);
+            if publish {
+                let key = transport::promise_key(&graph.name, &u.name);
+                let publisher = session
+                    .declare_publisher(key.clone())
+                    .priority(unit_priority[u.id])
+                    .congestion_control(CongestionControl::Block)
+                    .express(true)
+                    .wait()
+                    .map_err(|e| derr(&key, e))?;
+                promises.set_remote_publisher(
+                    u.id,
+                    Box::new(move |g: u64| {
+                        let _ = publisher.put(g.to_le_bytes().to_vec()).wait();
+                    }),
+                );
+            }
+        }
+        let mut subscribed = vec![false; n_units];
+        for u in &units {
+            for &(d, _) in &u.deps {
+                if is_local_unit[d] || subscribed[d] {
+                    continue;
+                }
+                subscribed[d] = true;
+                let key = transport::promise_key(&graph.name, &plans[d].name);
+                let p2 = promises.clone();
+                let sub = session
+                    .declare_subscriber(key.clone())
+                    .callback(move |sample| {
+                        let b = sample.payload().to_bytes();
+                        if let Ok(arr) = <[u8; 8]>::try_from(&b[..]) {
+                            p2.raise(d, u64::from_le_bytes(arr));
+                        }
+                    })
+                    .wait()
+                    .map_err(|e| derr(&key, e))?;
+                keep.push(Box::new(sub));
+            }
+        }
+        // liveliness
+        for (&oi, _) in &member_at {
+            let op = &graph.operators[oi];
+            let kind = reg.kind(&op.kind).expect("validated");
+            let key = transport::op_token(&graph.name, &op.machine, &op.name, &op.kind);
+            keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
+            for p in kind.outputs {
+                let key = transport::stream_token(&graph.name, &op.name, p.name, p.ty.name);
+                keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
+            }
+        }
+        for u in &units {
+            if let Some(t) = &u.timing {
+                let (_, rest) = t.port.stream.split_once('/').unwrap_or(("", ""));
+                let (lname, _) = rest.split_once('/').unwrap_or(("", ""));
+                let key = transport::stream_token(&graph.name, lname, "diagnostics", <LoopDiagnostics as palmflow_messages::Message>::NAME);
+                keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
+            }
+        }
+        let watch = format!("{}/@pf/op/**", graph.name);
+        let lost = session
+            .liveliness()
+            .declare_subscriber(watch.clone())
+            .callback(|s| {
+                if s.kind() == zenoh::sample::SampleKind::Delete {
+                    tracing::warn!("peer lost: operator token {} disappeared", s.key_expr());
+                }
+            })
+            .wait()
+            .map_err(|e| derr(&watch, e))?;
+        keep.push(Box::new(lost));
+        session_out = Some(session);
+    } else if !remote_inputs.is_empty() {
+        return Err(LaunchError::Plan("operators of other machines feed this one, but Zenoh is disabled".into()));
+    }
+    Ok(Prepared {
+        units,
+        promises,
+        lockstep,
+        recorder,
+        session: session_out,
+        keep,
+        stats,
+        remote_machines,
+        graph_name: graph.name.clone(),
+        machine: machine.unwrap_or_else(|| "all".into()),
+    })
+}
+
+/// Runs a prepared process to the end.
+pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
+    let started = Instant::now();
+    if let Some(session) = &prep.session {
+        let key = transport::ready_token(&prep.graph_name, &prep.machine);
+        prep.keep.push(Box::new(
+            session.liveliness().declare_token(key.clone()).wait().map_err(|e| TransportError::Declare { key, reason: e.to_string() })?,
+        ));
+        if !prep.remote_machines.is_empty() {
+            tracing::info!("waiting for machines {:?}", prep.remote_machines);
+            transport::wait_ready(session, &prep.graph_name, &prep.remote_machines, opts.ready_timeout.unwrap_or(Duration::from_secs(60)))?;
+        }
+    }
+    let stop = opts.stop.clone().unwrap_or_default();
+    let ctx = Arc::new(RunCtx {
+        lockstep: prep.lockstep,
+        promises: prep.promises.clone(),
+        stop: stop.clone(),
+        duration_ns: opts.duration_ns,
+        start_instant: Instant::now(),
+    });
+    let mut handles = Vec::new();
+    for unit in std::mem::take(&mut prep.units) {
+        let ctx = ctx.clone();
+        let name = unit.name.clone();
+        handles.push(
+            std::thread::Builder::new()
+                .name(name)
+                .spawn(move || unit.run(&ctx))
+                .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,
+        );
+    }
+    let mut reports: Vec<UnitReport> = Vec::new();
+    let mut first_err = None;
+    for h in handles {
+        match h.join() {
+            Ok(Ok(r)) => reports.push(r),
+            Ok(Err(e)) => {
+                tracing::error!("{e}");
+                first_err.get_or_insert(e);
+            }
+            Err(_) => {
+                first_err.get_or_insert(OperatorError::Tick { operator: "?".into(), message: "a unit thread panicked".into() });
+            }
+        }
+    }
+    if prep.session.is_some() && !prep.remote_machines.is_empty() {
+        std::thread::sleep(Duration::from_millis(300)); // let final promises and samples flush
+    }
+    let streams = prep
+        .stats
+        .iter()
+        .map(|(k, s)| StreamReport {
+            key: k.clone(),
+            received: s.received.load(Ordering::Relaxed),
+            malformed: s.malformed.load(Ordering::Relaxed),
+            gaps: s.gaps.load(Ordering::Relaxed),
+            reordered: s.reordered.load(Ordering::Relaxed),
+        })
+        .collect();
+    drop(std::mem::take(&mut prep.keep));
+    if let Some(s) = prep.session.take() {
+        let _ = s.close().wait();
+    }
+    if let (Some(rec), Some(path)) = (&prep.recorder, &opts.record) {
+        let mut samples = std::mem::take(&mut *rec.samples.lock().unwrap_or_else(|e| e.into_inner()));
+        samples.sort_by(|a, b| (a.log_time_ns, &a.topic, a.seq).cmp(&(b.log_time_ns, &b.topic, b.seq)));
+        crate::record::write_mcap(path, &samples, &|name| palmflow_messages::find_type(name).map(|t| (t.json_schema)()))?;
+    }
+    if let Some(e) = first_err {
+        return Err(e.into());
+    }
+    Ok(LaunchReport {
+        units: reports
+            .into_iter()
+            .map(|r| UnitSummary {
+                name: r.name,
+                overflowed: r.overflowed,
+                cycles: r.loop_diag.as_ref().map(|d| d.cycles),
+                deadline_misses: r.loop_diag.as_ref().map(|d| d.deadline_misses),
+                max_cycle_ns: r.loop_diag.as_ref().map(|d| d.max_cycle_ns),
+            })
+            .collect(),
+        streams,
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Prepares and runs.
+pub fn launch(graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
+    let prep = prepare(graph, reg, opts)?;
+    run(prep, opts)
+}
+
+/// Test and benchmark access: activate units by hand, one thread, no Zenoh.
+pub struct Harness {
+    prep: Prepared,
+}
+
+impl Harness {
+    /// The whole graph in this process, in-process edges only.
+    pub fn new(graph: Graph, reg: &Registry) -> Result<Harness, LaunchError> {
+        let mut prep = prepare(graph, reg, &LaunchOptions::default())?;
+        for u in &mut prep.units {
+            u.start_all()?;
+        }
+        Ok(Harness { prep })
+    }
+    /// Runs one activation of unit `name` (a loop or an operator) at graph time `t_ns`, seeing the
+    /// samples visible at `t_ns` (lockstep rule).
+    pub fn activate(&mut self, name: &str, t_ns: u64) -> Result<(), LaunchError> {
+        let u = self
+            .prep
+            .units
+            .iter_mut()
+            .find(|u| u.name == name)
+            .ok_or_else(|| LaunchError::Plan(format!("no unit `{name}`")))?;
+        u.activate(t_ns, false)?;
+        Ok(())
+    }
+}
