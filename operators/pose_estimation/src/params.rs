@@ -17,9 +17,9 @@ pub struct CameraModel {
     pub width_px: u32,
     /// Image height, pixels. Default 480.
     pub height_px: u32,
-    /// Focal length x, pixels. Default 560.
+    /// Focal length x, pixels. Default 600.
     pub fx_px: f64,
-    /// Focal length y, pixels. Default 560.
+    /// Focal length y, pixels. Default 600.
     pub fy_px: f64,
     /// Principal point x, pixels (pixel centres at integers). Default 319.5.
     pub cx_px: f64,
@@ -36,8 +36,8 @@ impl Default for CameraModel {
         Self {
             width_px: 640,
             height_px: 480,
-            fx_px: 560.0,
-            fy_px: 560.0,
+            fx_px: 600.0,
+            fy_px: 600.0,
             cx_px: 319.5,
             cy_px: 239.5,
             position_m: [1.30, 0.0, 1.20],
@@ -111,7 +111,8 @@ pub struct PoseEstimatorParams {
     /// Height of the plate top (where the tags are) in the tray frame, m. Default -0.007
     /// (tray origin at the middle of its 0.022 m height, plate 0.004 m thick).
     pub z_plate_top_m: f64,
-    /// Quad-search decimation of the detector (1 = full resolution). Default 2.
+    /// Quad-search decimation of the detector (1 = full resolution). Default 1 (2 misses the
+    /// far, foreshortened tags of the default view).
     pub decimation: u32,
     /// A tag whose corners miss the fused pose by more than this RMS is dropped as an
     /// outlier (while at least 2 tags remain), px. Default 3.
@@ -137,8 +138,8 @@ impl Default for PoseEstimatorParams {
         Self {
             camera: CameraModel::default(),
             tags: default_tags(),
-            z_plate_top_m: -0.007,
-            decimation: 2,
+            z_plate_top_m: -0.5 * 0.022 + 0.004,
+            decimation: 1,
             outlier_tag_rms_px: 3.0,
             max_reprojection_rms_px: 2.0,
             max_jump_m: 0.1,

@@ -90,8 +90,21 @@ pub(super) fn cylinder(o: &[f64; 3], d: &[f64; 3], r: f64, z0: f64, z1: f64) -> 
 /// reachable crossings are the outer wall entering, the rim top, the plate top, the inner wall
 /// leaving the axis (from inside the cavity) and the bottom.
 pub(super) fn tray(o: &[f64; 3], d: &[f64; 3], r: f64, r_in: f64, z0: f64, z_plate: f64, z1: f64) -> Option<Hit> {
-    let mut best = None;
     let (r2, r_in2) = (r * r, r_in * r_in);
+    // Fast path: the ray crosses the rim-top plane and the plate plane both inside the cavity
+    // radius, going down; the cavity is convex, so the plate is the first hit.
+    if d[2] < 0.0 && o[2] > z1 {
+        let t1 = (z1 - o[2]) / d[2];
+        let (x1, y1) = (o[0] + t1 * d[0], o[1] + t1 * d[1]);
+        if x1 * x1 + y1 * y1 < r_in2 {
+            let tp = (z_plate - o[2]) / d[2];
+            let (xp, yp) = (o[0] + tp * d[0], o[1] + tp * d[1]);
+            if xp * xp + yp * yp < r_in2 {
+                return Some(Hit { t: tp, face: Face::Top, x: xp, y: yp });
+            }
+        }
+    }
+    let mut best = None;
     annulus(&mut best, o, d, z1, r_in2, r2, Face::RimTop);
     annulus(&mut best, o, d, z_plate, -1.0, r_in2, Face::Top);
     annulus(&mut best, o, d, z0, -1.0, r2, Face::Bottom);

@@ -36,6 +36,59 @@ struct TagTexture {
     cells: u128,
 }
 
+/// A uniform grid over the plate top `[-R, R]^2` listing, per cell, the (at most
+/// [`TagGrid::SLOTS`]) tags whose bounding circle touches the cell.
+#[derive(Debug, Clone)]
+struct TagGrid {
+    n: usize,
+    half: f64,
+    inv_cell: f64,
+    slots: Vec<[u8; TagGrid::SLOTS]>,
+}
+
+impl TagGrid {
+    const SLOTS: usize = 4;
+    const NONE: u8 = u8::MAX;
+
+    fn new(scene: &SceneParams, tags: &[TagTexture]) -> Self {
+        let n = 64;
+        let half = scene.tray_radius_m;
+        let cell = 2.0 * half / n as f64;
+        let mut slots = vec![[Self::NONE; Self::SLOTS]; n * n];
+        for (k, (tag, placement)) in tags.iter().zip(&scene.tags).enumerate() {
+            // Bounding circle of the whole 10 x 10 cell texture.
+            let reach = placement.size_m * 1.25 * std::f64::consts::SQRT_2 * 0.5;
+            for j in 0..n {
+                for i in 0..n {
+                    let (x0, y0) = (-half + i as f64 * cell, -half + j as f64 * cell);
+                    // Distance from the tag centre to the cell (a box).
+                    let dx = (tag.c[0] - tag.c[0].clamp(x0, x0 + cell)).abs();
+                    let dy = (tag.c[1] - tag.c[1].clamp(y0, y0 + cell)).abs();
+                    if dx.hypot(dy) <= reach {
+                        let s = &mut slots[j * n + i];
+                        // Tags do not overlap, so few share a cell; validation bounds the
+                        // count only loosely, so drop extras (they would be overlapping tags).
+                        if let Some(free) = s.iter_mut().find(|v| **v == Self::NONE) {
+                            *free = k as u8;
+                        }
+                    }
+                }
+            }
+        }
+        Self { n, half, inv_cell: 1.0 / cell, slots }
+    }
+
+    #[inline(always)]
+    fn candidates(&self, x: f64, y: f64) -> &[u8] {
+        let i = ((x + self.half) * self.inv_cell) as isize;
+        let j = ((y + self.half) * self.inv_cell) as isize;
+        if i < 0 || j < 0 || i >= self.n as isize || j >= self.n as isize {
+            return &[];
+        }
+        &self.slots[j as usize * self.n + i as usize]
+    }
+}
+
 /// A rigid change of frame applied to camera rays: `d_obj = m d_c`, origin `o` (camera centre in
 /// the object's frame).
 #[derive(Debug, Clone, Copy, Default)]
@@ -122,8 +175,12 @@ pub struct Camera {
     scene: SceneParams,
     x_w_camera: Isometry3<f64>,
     tags: Vec<TagTexture>,
-    /// Squared radial band of the plate top that holds tags (cheap rejection).
-    tag_band2: (f64, f64),
+    /// Tag lookup grid over the plate top: up to two candidate tags per cell.
+    tag_grid: TagGrid,
+    inv_fx: f64,
+    inv_fy: f64,
+    /// Shade of the (flat) floor.
+    floor_shade: f32,
     /// Corner samples, `(width + 1) * (height + 1)`.
     corner_val: Vec<f32>,
     corner_id: Vec<u16>,
@@ -141,16 +198,11 @@ impl Camera {
                 value: scene.supports.len().to_string(),
             });
         }
-        let mut band = (f64::INFINITY, 0.0f64);
-        let tags = scene
+        let tags: Vec<TagTexture> = scene
             .tags
             .iter()
             .map(|t| {
                 let (eu, ev) = t.axes();
-                let r = t.center_m[0].hypot(t.center_m[1]);
-                let reach = t.size_m * 1.25 * std::f64::consts::FRAC_1_SQRT_2;
-                band.0 = band.0.min((r - reach).max(0.0));
-                band.1 = band.1.max(r + reach);
                 TagTexture {
                     c: t.center_m,
                     eu,
@@ -161,10 +213,14 @@ impl Camera {
             })
             .collect();
         let n = (params.width_px as usize + 1) * (params.height_px as usize + 1);
+        let light_z = Vector3::from(scene.light_dir).normalize().z;
         Ok(Camera {
             x_w_camera: params.x_w_camera(),
+            tag_grid: TagGrid::new(&scene, &tags),
             tags,
-            tag_band2: (band.0 * band.0, band.1 * band.1),
+            inv_fx: 1.0 / params.fx_px,
+            inv_fy: 1.0 / params.fy_px,
+            floor_shade: (scene.albedo_floor * (scene.ambient + scene.diffuse * light_z.max(0.0))) as f32,
             corner_val: vec![0.0; n],
             corner_id: vec![0; n],
             params,
@@ -255,29 +311,45 @@ impl Camera {
         }
     }
 
+    /// Number of pixels of the last render that were supersampled (their corners saw different
+    /// surfaces). Diagnostics for the render cost.
+    pub fn edge_pixel_count(&self) -> usize {
+        let (w, h) = (self.params.width_px as usize, self.params.height_px as usize);
+        let stride = w + 1;
+        let ids = &self.corner_id;
+        (0..h)
+            .flat_map(|j| (0..w).map(move |i| j * stride + i))
+            .filter(|&k| {
+                let id = ids[k];
+                !(ids[k + 1] == id && ids[k + stride] == id && ids[k + stride + 1] == id)
+            })
+            .count()
+    }
+
     /// Albedo and surface id of the plate top at tray-frame `(x, y)`.
     #[inline]
     fn plate_texture(&self, x: f64, y: f64) -> (f64, u16) {
         let s = &self.scene;
-        let r2 = x * x + y * y;
-        if r2 >= self.tag_band2.0 && r2 <= self.tag_band2.1 {
-            for tag in &self.tags {
-                let (dx, dy) = (x - tag.c[0], y - tag.c[1]);
-                let a = (dx * tag.eu[0] + dy * tag.eu[1]) * tag.inv_cell + 5.0;
-                if !(0.0..10.0).contains(&a) {
-                    continue;
-                }
-                let b = (dx * tag.ev[0] + dy * tag.ev[1]) * tag.inv_cell + 5.0;
-                if !(0.0..10.0).contains(&b) {
-                    continue;
-                }
-                let bit = b as usize * 10 + a as usize;
-                return if tag.cells & (1u128 << bit) != 0 {
-                    (s.albedo_tag_white, ID_TRAY + 1)
-                } else {
-                    (s.albedo_tag_black, ID_TRAY + 2)
-                };
+        for &k in self.tag_grid.candidates(x, y) {
+            if k == TagGrid::NONE {
+                break;
             }
+            let tag = &self.tags[k as usize];
+            let (dx, dy) = (x - tag.c[0], y - tag.c[1]);
+            let a = (dx * tag.eu[0] + dy * tag.eu[1]) * tag.inv_cell + 5.0;
+            if !(0.0..10.0).contains(&a) {
+                continue;
+            }
+            let b = (dx * tag.ev[0] + dy * tag.ev[1]) * tag.inv_cell + 5.0;
+            if !(0.0..10.0).contains(&b) {
+                continue;
+            }
+            let bit = b as usize * 10 + a as usize;
+            return if tag.cells & (1u128 << bit) != 0 {
+                (s.albedo_tag_white, ID_TRAY + 1)
+            } else {
+                (s.albedo_tag_black, ID_TRAY + 2)
+            };
         }
         (s.albedo_tray, ID_TRAY)
     }
@@ -287,13 +359,24 @@ impl Camera {
     fn sample(&self, f: &FrameSetup, u: f64, v: f64) -> Sample {
         let p = &self.params;
         let s = &self.scene;
-        let a = (u - p.cx_px) / p.fx_px;
-        let b = (v - p.cy_px) / p.fy_px;
+        let a = (u - p.cx_px) * self.inv_fx;
+        let b = (v - p.cy_px) * self.inv_fy;
         let shade = |albedo: f64, ndotl: f64| (albedo * (s.ambient + s.diffuse * ndotl.max(0.0))) as f32;
+
+        let in_tray = f.rect_tray.contains(u, v);
+        let in_ee = f.rect_ee.contains(u, v);
+        let in_box = f.rect_boxes[..s.supports.len()].iter().any(|r| r.contains(u, v));
+        let ow = &f.world.o;
+        if !(in_tray || in_ee || in_box) {
+            // Fast path: only the floor (flat, so its shade is a constant) or nothing.
+            let m = &f.world.m;
+            let dz = m[2][0] * a + m[2][1] * b + m[2][2];
+            let t = (s.floor_z_m - ow[2]) / dz;
+            return if t > 0.0 && t.is_finite() { (self.floor_shade, ID_FLOOR) } else { (s.background as f32, ID_BACKGROUND) };
+        }
 
         // (t, what): what = 0 floor, 1 + i box i, 100 tray, 200 ee.
         let dw = f.world.dir(a, b);
-        let ow = &f.world.o;
         let mut best_t = f64::INFINITY;
         let mut best: Option<(u16, Hit)> = None;
         if dw[2] != 0.0 {
@@ -312,7 +395,7 @@ impl Camera {
                 best = Some((1 + i as u16, h));
             }
         }
-        if f.rect_tray.contains(u, v) {
+        if in_tray {
             let d = f.tray.dir(a, b);
             let z0 = -0.5 * s.tray_height_m;
             if let Some(h) = geometry::tray(
@@ -329,7 +412,7 @@ impl Camera {
                 best = Some((100, h));
             }
         }
-        if f.rect_ee.contains(u, v) {
+        if in_ee {
             let d = f.ee.dir(a, b);
             let he = 0.5 * s.ee_thickness_m;
             if let Some(h) = geometry::cylinder(&f.ee.o, &d, s.ee_radius_m, -he, he)
@@ -342,7 +425,7 @@ impl Camera {
             return (s.background as f32, ID_BACKGROUND);
         };
         match what {
-            0 => (shade(s.albedo_floor, f.light_w[2]), ID_FLOOR),
+            0 => (self.floor_shade, ID_FLOOR),
             100 | 200 => {
                 let (l, radius, id0) = if what == 100 {
                     (&f.light_tray, s.tray_radius_m, ID_TRAY)

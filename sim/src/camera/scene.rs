@@ -14,9 +14,9 @@ pub struct CameraParams {
     pub width_px: u32,
     /// Image height, pixels. Default 480.
     pub height_px: u32,
-    /// Focal length along x, pixels. Default 560 (a 59 degree horizontal field of view).
+    /// Focal length along x, pixels. Default 600 (a 56 degree horizontal field of view).
     pub fx_px: f64,
-    /// Focal length along y, pixels. Default 560.
+    /// Focal length along y, pixels. Default 600.
     pub fy_px: f64,
     /// Principal point x (column), pixels, pixel centres at integers. Default 319.5.
     pub cx_px: f64,
@@ -45,8 +45,8 @@ impl Default for CameraParams {
         Self {
             width_px: 640,
             height_px: 480,
-            fx_px: 560.0,
-            fy_px: 560.0,
+            fx_px: 600.0,
+            fy_px: 600.0,
             cx_px: 319.5,
             cy_px: 239.5,
             position_m: [1.30, 0.0, 1.20],
