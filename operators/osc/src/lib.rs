@@ -19,6 +19,26 @@
 //! entering hold, with zero force. A failed QP never reaches the robot: the previous command is
 //! repeated and the failure counted ([`OscDiagnostics`]).
 //!
+//! ```
+//! use palmflow_osc::{EeTrajectory, JointState, Osc, OscParams, OscStatus};
+//! # let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+//! #     .join("../../models/panda_with_disk.urdf");
+//! let model = palmflow_model::Model::from_urdf_file(&path)?;
+//! let mut osc = Osc::new(model, OscParams::default())?;
+//! // Hold the EE at the paper's start position, pushing up with 9.81 N (a 1 kg tray).
+//! let traj = EeTrajectory::constant([0.55, 0.0, 0.45], [0.0, 0.0, 9.81], 0.0, 1.0)?;
+//! let state = JointState { q: [-1.3, 1.6, 1.6, -2.1, 1.57, 1.62, -0.81], v: [0.0; 7] };
+//! let out = osc.tick(&state, 0.0, Some(&traj)); // later ticks: None until a new trajectory
+//! assert_eq!(out.status, OscStatus::Solved);
+//! let tau = out.tau; // N m, to the robot
+//! # assert!(tau.iter().all(|t| t.is_finite()));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! `lambda_des` is the force on the environment only: the model already carries the EE disk, so
+//! a C3 input `u_lcs` that includes the disk's own weight (as in the paper authors' LCS, about
+//! 3.6 N) counts it twice unless the producer subtracts `m_ee g` (the paper's code does not).
+//!
 //! See [`qp`] for the QP data and its sign convention, [`dense`] for the exact fast solver
 //! (dynamics eliminated, active-set loop on the torque box) and [`clarabel_backend`] for the
 //! interior-point oracle and alternative backend.
