@@ -1,6 +1,7 @@
 //! One C3 call on the tray problem (N = 5, 7 contacts, 2 ADMM iterations) from seeded synthetic
 //! states along the task, per projection and QP backend; scaling with N and with the number of
 //! contacts. Besides criterion's estimates, prints p50/p99/max from a plain sample loop.
+#![allow(clippy::needless_range_loop)]
 
 use std::time::Instant;
 

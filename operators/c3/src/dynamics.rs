@@ -61,7 +61,9 @@ fn rotation_derivative(q: &[f64], i: usize) -> Matrix3<f64> {
     } else {
         let mut e = Vector3::zeros();
         e[i - 1] = 1.0;
-        Matrix3::identity() * (-2.0 * vv[i - 1]) + (e * vv.transpose() + vv * e.transpose()) * 2.0 + skew(&e) * (2.0 * w)
+        Matrix3::identity() * (-2.0 * vv[i - 1])
+            + (e * vv.transpose() + vv * e.transpose()) * 2.0
+            + skew(&e) * (2.0 * w)
     }
 }
 

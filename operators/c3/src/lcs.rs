@@ -17,8 +17,8 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, UnitQuaternion, Vector3};
 
 use crate::dynamics::{
-    AccelJacobian, I_P_EE, I_P_TRAY, I_Q_TRAY, NQ, NU, NV, NX, discrete_linearisation, inverse_mass,
-    qdot_to_velocity, velocity_to_qdot,
+    AccelJacobian, I_P_EE, I_P_TRAY, I_Q_TRAY, NQ, NU, NV, NX, discrete_linearisation, inverse_mass, qdot_to_velocity,
+    velocity_to_qdot,
 };
 use crate::error::C3Error;
 use crate::geometry::{ContactPoint, TrayGeometry};
@@ -100,8 +100,16 @@ impl Lcs {
                 return Err(C3Error::LcsShape { what, expected, found });
             }
         }
-        let finite = self.a.iter().chain(self.b.iter()).chain(self.d.iter()).chain(self.d_aff.iter())
-            .chain(self.e.iter()).chain(self.f.iter()).chain(self.h.iter()).chain(self.c.iter())
+        let finite = self
+            .a
+            .iter()
+            .chain(self.b.iter())
+            .chain(self.d.iter())
+            .chain(self.d_aff.iter())
+            .chain(self.e.iter())
+            .chain(self.f.iter())
+            .chain(self.h.iter())
+            .chain(self.c.iter())
             .all(|v| v.is_finite());
         if !finite || !self.dt.is_finite() || !self.lambda_scale.is_finite() {
             return Err(C3Error::NonFinite { what: "LCS matrices" });
@@ -175,8 +183,8 @@ pub struct LcsFactory {
     dt: f64,
     geometry: TrayGeometry,
     contacts: Vec<ContactJacobian>,
-    jc: DMatrix<f64>,  // m x 9
-    dv: DMatrix<f64>,  // 9 x m (v rows of D)
+    jc: DMatrix<f64>, // m x 9
+    dv: DMatrix<f64>, // 9 x m (v rows of D)
     jf: AccelJacobian,
 }
 
@@ -184,7 +192,11 @@ impl LcsFactory {
     /// `mu`: one friction coefficient per contact of `scene`; `dt` the LCS step, s.
     pub fn new(scene: &Scene, mu: &[f64], dt: f64) -> Result<LcsFactory, C3Error> {
         if mu.len() != scene.num_contacts() {
-            return Err(C3Error::Dimension { what: "mu (one per contact)", expected: scene.num_contacts(), found: mu.len() });
+            return Err(C3Error::Dimension {
+                what: "mu (one per contact)",
+                expected: scene.num_contacts(),
+                found: mu.len(),
+            });
         }
         let m = RAYS_PER_CONTACT * scene.num_contacts();
         let empty = ContactJacobian {
@@ -228,10 +240,8 @@ impl LcsFactory {
         let q = &x[I_Q_TRAY..I_Q_TRAY + 4];
         let q_tray = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
         for (i, spec) in self.scene.contacts.iter().enumerate() {
-            let point = self
-                .geometry
-                .contact(spec, &p_ee, &q_tray, &p_tray)
-                .ok_or(C3Error::Geometry { contact: spec.name })?;
+            let point =
+                self.geometry.contact(spec, &p_ee, &q_tray, &p_tray).ok_or(C3Error::Geometry { contact: spec.name })?;
             let r = point.p_w_b - p_tray;
             let mut j = SMatrix::<f64, 3, NV>::zeros();
             if spec.body == ContactBody::EndEffector {

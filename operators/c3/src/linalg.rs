@@ -50,7 +50,7 @@ pub fn cholesky_solve_vec(l: &DMatrix<f64>, mut b: DVectorViewMut<f64>) {
 pub fn cholesky_solve_mat(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     for j in 0..b.ncols() {
         let col = b.column_mut(j);
-        cholesky_solve_vec(l, col.into());
+        cholesky_solve_vec(l, col);
     }
 }
 

@@ -234,7 +234,11 @@ impl C3Params {
                 return Err(bad(&format!("u_min[{i}]"), "must be <= u_max", (self.u_min[i], self.u_max[i])));
             }
             if self.q_ee_min[i] > self.q_ee_max[i] {
-                return Err(bad(&format!("q_ee_min[{i}]"), "must be <= q_ee_max", (self.q_ee_min[i], self.q_ee_max[i])));
+                return Err(bad(
+                    &format!("q_ee_min[{i}]"),
+                    "must be <= q_ee_max",
+                    (self.q_ee_min[i], self.q_ee_max[i]),
+                ));
             }
         }
         positive("miqp.big_m", self.miqp.big_m)?;

@@ -19,11 +19,7 @@ use crate::lcs::Lcs;
 /// `(w_lambda, w_eta) >= 0`: returns `(lambda, eta)`.
 #[inline]
 pub fn c3plus_project(t_lambda: f64, t_eta: f64, w_lambda: f64, w_eta: f64) -> (f64, f64) {
-    if t_eta * w_eta.sqrt() > t_lambda * w_lambda.sqrt() {
-        (0.0, t_eta.max(0.0))
-    } else {
-        (t_lambda.max(0.0), 0.0)
-    }
+    if t_eta * w_eta.sqrt() > t_lambda * w_lambda.sqrt() { (0.0, t_eta.max(0.0)) } else { (t_lambda.max(0.0), 0.0) }
 }
 
 /// Status of one MIQP projection.
@@ -96,7 +92,7 @@ impl DualProblem for NodeQp<'_> {
             }
         } else {
             let b = i - 3 * self.m;
-            let s = if b % 2 == 0 { 1.0 } else { -1.0 };
+            let s = if b.is_multiple_of(2) { 1.0 } else { -1.0 };
             s * v[b / 2]
         }
     }
@@ -140,7 +136,7 @@ impl DualProblem for NodeQp<'_> {
             }
         } else {
             let b = i - 3 * self.m;
-            let s = if b % 2 == 0 { 1.0 } else { -1.0 };
+            let s = if b.is_multiple_of(2) { 1.0 } else { -1.0 };
             out[b / 2] = s * self.winv[b / 2];
         }
     }
@@ -329,7 +325,11 @@ impl MiqpProjection {
                         LAMBDA_ZERO => LAMBDA_ZERO,
                         ETA_ZERO => ETA_ZERO,
                         _ => {
-                            if self.y[self.n + j] <= self.eta(j, &self.y) { LAMBDA_ZERO } else { ETA_ZERO }
+                            if self.y[self.n + j] <= self.eta(j, &self.y) {
+                                LAMBDA_ZERO
+                            } else {
+                                ETA_ZERO
+                            }
                         }
                     };
                 }

@@ -1,6 +1,7 @@
 //! ADMM on the cart-pole with soft walls of the C3 paper (Aydinoglu et al.): after enough
 //! iterations the plan (x from the final QP, u and lambda from the last projection) satisfies the
 //! LCS dynamics and complementarity; both projections and both QP backends agree.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{DMatrix, DVector};
 use palmflow_c3::admm::{AdmmOptions, C3Solver, SolveStatus, consensus_kind};
@@ -11,12 +12,28 @@ use palmflow_c3::qp::{QpWeights, StateBound};
 /// Cart-pole between two soft walls (C3 paper / DAIRLab cartpole_softwalls), dt = 0.01.
 fn cartpole() -> Lcs {
     let (mp, mc, len_p, len_com, d1, d2, ks, g, dt) = (0.411, 0.978, 0.6, 0.4267, 0.35, -0.35, 100.0, 9.81, 0.01);
-    let ac = DMatrix::from_row_slice(4, 4, &[
-        0.0, 0.0, 1.0, 0.0,
-        0.0, 0.0, 0.0, 1.0,
-        0.0, g * mp / mc, 0.0, 0.0,
-        0.0, g * (mc + mp) / (len_com * mc), 0.0, 0.0,
-    ]);
+    let ac = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            g * mp / mc,
+            0.0,
+            0.0,
+            0.0,
+            g * (mc + mp) / (len_com * mc),
+            0.0,
+            0.0,
+        ],
+    );
     let bc = DMatrix::from_column_slice(4, 1, &[0.0, 0.0, 1.0 / mc, 1.0 / (len_com * mc)]);
     let a1 = -1.0 / mc + len_p / (mc * len_com);
     let a2 = -1.0 / (mc * len_com) + len_p * (mc + mp) / (mc * mp * len_com * len_com);

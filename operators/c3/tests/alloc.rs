@@ -1,5 +1,6 @@
 //! A warm C3 step (LCS build + ADMM with the C3+ projection and the Riccati QP backend)
 //! allocates nothing: counted by a global allocator.
+#![allow(clippy::needless_range_loop)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -64,4 +65,3 @@ fn warm_c3plus_step_with_the_riccati_backend_allocates_nothing() {
         }
     }
 }
-

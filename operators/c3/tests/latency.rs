@@ -1,5 +1,6 @@
 //! Latency compensation (paper V-C): filtered solve time, knot times shifted by it, EE part of x0
 //! predicted from the previous plan with clamps, tray part always measured.
+#![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::C3Params;
 use palmflow_c3::target::tray_target;

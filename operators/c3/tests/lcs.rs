@@ -1,5 +1,6 @@
 //! LCS factory: A, B, d vs finite differences of the simple model's discrete step; phi and
 //! Jacobians vs geometry by hand; a resting tray's one-step LCP (Lemke) balances its weight.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -146,7 +147,9 @@ fn phi_and_jacobians_match_hand_geometry_for_a_tray_on_the_supports() {
     let (rx, ry) = (-0.1, 0.15);
     let jc = [ry, -rx + 0.1 * 0.011, 0.1 * ry, -0.1, 0.0, 1.0]; // [w(3), v_tray(3)]
     let f_hand = DT
-        * (jc[0] * jc[0] / ib[0] + jc[1] * jc[1] / ib[1] + jc[2] * jc[2] / ib[2]
+        * (jc[0] * jc[0] / ib[0]
+            + jc[1] * jc[1] / ib[1]
+            + jc[2] * jc[2] / ib[2]
             + (jc[3] * jc[3] + jc[4] * jc[4] + jc[5] * jc[5]) / TRAY_MASS);
     let r = 3 * RAYS_PER_CONTACT;
     assert!((lcs.f[(r, r)] - f_hand).abs() < 1e-12, "F hand {} vs {}", f_hand, lcs.f[(r, r)]);
@@ -177,4 +180,3 @@ fn resting_tray_lcp_balances_its_weight_and_stays_at_rest() {
     let err = (&x_next - &xs).amax();
     assert!(err < 1e-9, "tray/EE moved: {err}");
 }
-

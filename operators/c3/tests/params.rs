@@ -1,4 +1,5 @@
 //! Parameter files: the shipped Table III / IV files load; bad files are rejected with the field.
+#![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
 use palmflow_c3::{C3Error, SceneKind};
@@ -49,7 +50,10 @@ fn wrong_lengths_nan_and_bad_values_are_rejected_naming_the_field() {
     expect_field(&base.replace("rho: 4", "rho: .nan"), "rho");
     expect_field(&base.replace("u_min: [-10, -10, 0]", "u_min: [-10, -10, 40]"), "u_min[2]");
     expect_field(&base.replace("N: 5", "N: 0"), "N");
-    expect_field(&base.replace("solve_time_filter_alpha: 0.95", "solve_time_filter_alpha: 1.5"), "latency.solve_time_filter_alpha");
+    expect_field(
+        &base.replace("solve_time_filter_alpha: 0.95", "solve_time_filter_alpha: 1.5"),
+        "latency.solve_time_filter_alpha",
+    );
     // Unknown keys and wrong types are parse errors.
     assert!(matches!(C3Params::from_yaml_str(&format!("{base}\nextra_key: 1\n")), Err(C3Error::Parse(_))));
     assert!(matches!(C3Params::from_yaml_str(&base.replace("N: 5", "N: five")), Err(C3Error::Parse(_))));

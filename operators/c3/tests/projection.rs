@@ -1,5 +1,6 @@
 //! Projections: MIQP branch-and-bound vs brute-force enumeration of all modes (clarabel per mode);
 //! C3+ closed form vs brute force per pair; both complementarity-feasible.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -72,10 +73,10 @@ fn brute_force(pr: &Prob) -> (f64, DVector<f64>) {
             ain[(2 * m + 2 * i + 1, i)] = -1.0;
             bin[2 * m + 2 * i + 1] = BOX;
         }
-        if let Some((y, obj)) = common::clarabel_qp(&pm, &q, &aeq, &beq, &ain, &bin) {
-            if obj + cst < best.0 {
-                best = (obj + cst, y);
-            }
+        if let Some((y, obj)) = common::clarabel_qp(&pm, &q, &aeq, &beq, &ain, &bin)
+            && obj + cst < best.0
+        {
+            best = (obj + cst, y);
         }
     }
     best

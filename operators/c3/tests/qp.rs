@@ -1,5 +1,6 @@
 //! QP step: the Riccati + active-set backend against a dense KKT solve (no active inequality) and
 //! against clarabel on random instances with active bounds; the crate's clarabel backend too.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -45,7 +46,15 @@ impl Instance {
     }
 }
 
-pub fn random_instance(seed: u64, n: usize, m: usize, p: usize, nh: usize, consensus: Consensus, bound: f64) -> Instance {
+pub fn random_instance(
+    seed: u64,
+    n: usize,
+    m: usize,
+    p: usize,
+    nh: usize,
+    consensus: Consensus,
+    bound: f64,
+) -> Instance {
     let mut rng = Rng(seed);
     let mut a = rand_mat(&mut rng, n, n, 0.2);
     for i in 0..n {
@@ -70,14 +79,17 @@ pub fn random_instance(seed: u64, n: usize, m: usize, p: usize, nh: usize, conse
         horizon: nh,
         q,
         r: DVector::from_fn(p, |_, _| rng.uniform(0.1, 2.0)),
-        gamma: if seed % 2 == 0 { 1.0 } else { 0.9 },
+        gamma: if seed.is_multiple_of(2) { 1.0 } else { 0.9 },
         g_x: DVector::from_fn(n, |_, _| rng.uniform(0.01, 1.0)),
         g_lambda: DVector::from_fn(m, |_, _| rng.uniform(0.5, 5.0)),
         g_u: DVector::from_fn(p, |_, _| rng.uniform(0.05, 1.0)),
         g_eta: DVector::from_fn(m, |_, _| rng.uniform(0.5, 5.0)),
         u_min: DVector::from_element(p, -bound),
         u_max: DVector::from_element(p, bound),
-        state_bounds: vec![StateBound { index: 0, lo: -bound, hi: bound }, StateBound { index: n - 1, lo: -0.5 * bound, hi: bound }],
+        state_bounds: vec![
+            StateBound { index: 0, lo: -bound, hi: bound },
+            StateBound { index: n - 1, lo: -0.5 * bound, hi: bound },
+        ],
         consensus,
     };
     Instance {
@@ -97,7 +109,9 @@ pub fn random_instance(seed: u64, n: usize, m: usize, p: usize, nh: usize, conse
 /// The full QP written out independently: y = [x_0..x_N, lambda.., u.., (eta..)].
 /// Returns (P, q, Aeq, beq, Ain, bin) for  min 1/2 y'Py + q'y, Aeq y = beq, Ain y <= bin.
 #[allow(clippy::type_complexity)]
-pub fn dense_qp(inst: &Instance) -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>) {
+pub fn dense_qp(
+    inst: &Instance,
+) -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>) {
     let l = &inst.lcs;
     let (n, m, p) = (l.a.nrows(), l.f.nrows(), l.b.ncols());
     let nh = inst.w.horizon;

@@ -1,6 +1,7 @@
 //! Tray scene sanity: at the paper's initial state the first planned EE motion goes towards the
 //! tray's underside; with the tray on the palm at the second target the planned vertical EE force
 //! carries tray + EE; bad states are errors and plans never hold NaN.
+#![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::{C3Params, ProjectionKind};
 use palmflow_c3::scene::{EE_MASS, EE_PALM_OFFSET, TRAY_HEIGHT, TRAY_MASS};
