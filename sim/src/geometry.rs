@@ -53,6 +53,9 @@ impl Shape {
 #[derive(Clone, Debug)]
 pub(crate) struct ParryShape {
     kind: ParryKind,
+    /// The shape shrunk by `skin` on every side (for GJK without EPA in shallow contact).
+    core: ParryKind,
+    skin: f64,
     /// Pose of the parry shape in the local frame of our shape.
     x_local_parry: Isometry3<f64>,
 }
@@ -66,16 +69,37 @@ enum ParryKind {
 
 impl ParryShape {
     pub(crate) fn new(shape: &Shape) -> ParryShape {
+        let full = Self::kind_of(shape, 0.0);
+        let skin = match *shape {
+            Shape::Cuboid { half_extents } => (0.25 * half_extents.min()).min(SKIN),
+            Shape::Cylinder { radius, half_height } => (0.25 * radius.min(half_height)).min(SKIN),
+            Shape::Capsule { radius, .. } => (0.25 * radius).min(SKIN),
+        };
+        let core = Self::kind_of(shape, skin);
+        ParryShape {
+            kind: full.kind,
+            core: core.kind,
+            skin,
+            x_local_parry: full.x_local_parry,
+        }
+    }
+
+    fn kind_of(shape: &Shape, s: f64) -> ParryShape {
+        let dummy = ParryKind::Cuboid(Cuboid::new(PVector::ZERO));
         match *shape {
             Shape::Cuboid { half_extents } => ParryShape {
-                kind: ParryKind::Cuboid(Cuboid::new(to_pvec(&half_extents))),
+                kind: ParryKind::Cuboid(Cuboid::new(to_pvec(&half_extents.add_scalar(-s)))),
+                core: dummy,
+                skin: 0.0,
                 x_local_parry: Isometry3::identity(),
             },
             Shape::Cylinder {
                 radius,
                 half_height,
             } => ParryShape {
-                kind: ParryKind::Cylinder(Cylinder::new(half_height, radius)),
+                kind: ParryKind::Cylinder(Cylinder::new(half_height - s, radius - s)),
+                core: dummy,
+                skin: 0.0,
                 // Rx(+90 deg) maps y to z.
                 x_local_parry: Isometry3::from_parts(
                     Vector3::zeros().into(),
@@ -83,20 +107,25 @@ impl ParryShape {
                 ),
             },
             Shape::Capsule { a, b, radius } => ParryShape {
-                kind: ParryKind::Capsule(Capsule::new(to_pvec(&a), to_pvec(&b), radius)),
+                kind: ParryKind::Capsule(Capsule::new(to_pvec(&a), to_pvec(&b), radius - s)),
+                core: dummy,
+                skin: 0.0,
                 x_local_parry: Isometry3::identity(),
             },
         }
     }
 
-    fn support_map(&self) -> &dyn SupportMap {
-        match &self.kind {
+    fn support_map(k: &ParryKind) -> &dyn SupportMap {
+        match k {
             ParryKind::Cuboid(c) => c,
             ParryKind::Cylinder(c) => c,
             ParryKind::Capsule(c) => c,
         }
     }
 }
+
+/// Skin of the GJK cores [m] (at most a quarter of the smallest dimension).
+const SKIN: f64 = 0.002;
 
 /// Closest points / deepest penetration of two convex shapes, world frame.
 #[derive(Clone, Copy, Debug)]
@@ -139,9 +168,24 @@ impl Narrowphase {
         let pos1 = x_w_a * a.x_local_parry;
         let pos2 = x_w_b * b.x_local_parry;
         let pos12 = to_pose(&(pos1.inverse() * pos2));
-        let g1 = a.support_map();
-        let g2 = b.support_map();
         let dir = pos12.translation.try_normalize().unwrap_or(PVector::X);
+        // Shallow contact: GJK on the cores (shapes shrunk by their skins), no EPA needed.
+        let skin = a.skin + b.skin;
+        let (c1, c2) = (ParryShape::support_map(&a.core), ParryShape::support_map(&b.core));
+        self.simplex.reset(CsoPoint::from_shapes(&pos12, c1, c2, dir));
+        if let GJKResult::ClosestPoints(p1, p2_in_1, n1) =
+            gjk::closest_points(&pos12, c1, c2, prediction + skin, true, &mut self.simplex)
+        {
+            let d = (p2_in_1 - p1).dot(n1);
+            if d > 1e-9 {
+                let n_ab = pos1.rotation * from_pvec(n1).coords;
+                let p_a = (pos1 * from_pvec(p1)).coords + n_ab * a.skin;
+                let p_b = (pos1 * from_pvec(p2_in_1)).coords - n_ab * b.skin;
+                return Some(PointContact { p_a, p_b, n_ab, dist: d - skin });
+            }
+        }
+        let g1 = ParryShape::support_map(&a.kind);
+        let g2 = ParryShape::support_map(&b.kind);
         self.simplex
             .reset(CsoPoint::from_shapes(&pos12, g1, g2, dir));
         let mut res = gjk::closest_points(&pos12, g1, g2, prediction, true, &mut self.simplex);

@@ -25,8 +25,9 @@
 //! ```
 //!
 //! solved jointly for arm + tray through the Delassus operator `W = J M^-1 J^T` by projected
-//! Gauss-Seidel ([`solver`]), each contact's normal row then tangential 2x2 block solved exactly
-//! and projected on the disc `|lambda_t| <= mu lambda_n`, warm-started by feature id.
+//! Gauss-Seidel ([`solver`]): per contact, the normal row solved exactly, then an isotropic step on
+//! the tangential block projected on the disc `|lambda_t| <= mu lambda_n` (so a sliding contact's
+//! friction is exactly opposite its slip, maximal dissipation), warm-started by feature id.
 //! Why this formulation: impulses make stick exact (a sticking contact has zero slip velocity at the
 //! solution, no spring-damper creep) and keep the step rigid at 1 ms without stiff penalty springs;
 //! the non-associated Coulomb law (not the convex/Anitescu relaxation the MPC uses) avoids the
@@ -34,7 +35,7 @@
 //! pyramid's direction-dependent friction; the joint solve couples the palm contacts with the arm's
 //! inertia (a floating EE would be the MPC's simplification). Speculative contacts (gap below
 //! `margin`) close exactly without overshoot, so resting contacts sit at zero gap with no jitter.
-//! PGS accuracy is controlled by a tolerance on the impulse change (default 1e-12 N s) and an
+//! PGS accuracy is controlled by a tolerance on the velocity correction per sweep (default 1e-7 m/s) and an
 //! iteration limit; its status is reported per step ([`StepStats`]).
 //!
 //! Surface contact ([`manifold`]): parry3d-f64 GJK/EPA ([`geometry`], the one glam boundary)

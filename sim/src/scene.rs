@@ -414,7 +414,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         solver.max_iterations = n.max(1);
     }
     if let Some(t) = s.solver.tolerance {
-        positive(file, "solver.tolerance", t, "use 1e-12")?;
+        positive(file, "solver.tolerance", t, "use 1e-7")?;
         solver.tolerance = t;
     }
     if let Some(e) = s.solver.erp {

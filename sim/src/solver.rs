@@ -20,7 +20,9 @@
 //! slip velocity). At a fixed point every contact satisfies
 //! the conditions above, in particular a sticking contact has exactly zero slip velocity (no creep
 //! from a regularisation). Impulses are warm-started from the previous step by feature id; the
-//! sweep stops when the largest impulse change is below `tolerance` or after `max_iterations`.
+//! sweeps stop when the largest velocity correction of a sweep is below `tolerance` or after
+//! `max_iterations`. (A velocity measure, not an impulse one: a statically indeterminate patch has
+//! non-unique impulses that may wander along the null space of `W` without changing velocities.)
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -35,21 +37,25 @@ pub type Twist = SVector<f64, 6>;
 pub struct SolverParams {
     /// Maximum Gauss-Seidel sweeps per step. Default 200.
     pub max_iterations: usize,
-    /// Stop when the largest impulse change of a sweep is below this [N s]. Default 1e-12.
+    /// Stop when the largest velocity correction of a sweep (`W_ii * delta lambda_i`, per row) is
+    /// below this [m/s]. Default 1e-7 (1e-10 m of position per 1 ms step).
     pub tolerance: f64,
     /// Fraction of a penetration removed per step (Baumgarte-like, velocity level). Default 0.2.
     pub erp: f64,
     /// Contacts are generated for gaps below this [m] (speculative contacts). Default 0.005.
     pub margin: f64,
+    /// Over-relaxation of each Gauss-Seidel update (1 = plain PGS). Default 1.0.
+    pub relaxation: f64,
 }
 
 impl Default for SolverParams {
     fn default() -> Self {
         SolverParams {
             max_iterations: 200,
-            tolerance: 1e-12,
+            tolerance: 1e-7,
             erp: 0.2,
             margin: 0.005,
+            relaxation: 1.0,
         }
     }
 }
@@ -203,7 +209,7 @@ pub(crate) fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 pub struct SolveStats {
     pub status: SolveStatus,
     pub iterations: usize,
-    /// Largest impulse change of the last sweep [N s].
+    /// Largest velocity correction of the last sweep [m/s].
     pub last_change: f64,
     pub constraints: usize,
 }
@@ -243,7 +249,8 @@ pub(crate) fn solve(
         for c in cs.iter_mut() {
             let u = c.velocity(arm_v, body_v);
             // Normal row.
-            let ln = (c.lambda.x - (u.x - c.bias) / c.w[(0, 0)]).max(0.0);
+            let om = params.relaxation;
+            let ln = (c.lambda.x - om * (u.x - c.bias) / c.w[(0, 0)]).max(0.0);
             let dn = ln - c.lambda.x;
             let mut d = Vector3::new(dn, 0.0, 0.0);
             if c.kind == RowKind::Contact {
@@ -253,7 +260,7 @@ pub(crate) fn solve(
                 // Isotropic step: its fixed point on the cone boundary has the friction exactly
                 // opposite to the slip velocity (maximal dissipation); a full 2x2 inverse would
                 // bias the direction by the anisotropy of the block.
-                let mut lt = lt_old - ut / c.w_t;
+                let mut lt = lt_old - ut * (om / c.w_t);
                 let bound = c.mu * ln;
                 let norm = lt.norm();
                 if norm > bound {
@@ -264,7 +271,8 @@ pub(crate) fn solve(
             }
             c.lambda += d;
             c.apply(&d, arm_v, body_v);
-            max_change = max_change.max(d.amax());
+            let dv = (dn * c.w[(0, 0)]).abs().max(d.y.abs().max(d.z.abs()) * c.w_t);
+            max_change = max_change.max(dv);
         }
         stats.iterations = it + 1;
         stats.last_change = max_change;

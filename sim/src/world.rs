@@ -416,8 +416,10 @@ impl Sim {
         if let Some(arm) = self.arm.as_ref() {
             const LIMIT_MARGIN: f64 = 0.01;
             for i in 0..NV {
+                // Speculative: a row is active when the stop could be reached within two steps.
+                let reach = LIMIT_MARGIN + 2.0 * h * arm.v[i].abs();
                 for (upper, gap) in [(false, arm.q[i] - arm.lower[i]), (true, arm.upper[i] - arm.q[i])] {
-                    if gap < LIMIT_MARGIN && self.constraints.len() < MAX_CONSTRAINTS {
+                    if gap < reach && self.constraints.len() < MAX_CONSTRAINTS {
                         let mut c = Constraint::empty();
                         c.kind = RowKind::Unilateral;
                         c.key = (u64::from(u16::MAX) << 32) | (2 * i + upper as usize) as u64;
@@ -642,6 +644,10 @@ impl Sim {
     /// Contact points of the last step.
     pub fn contact_points(&self) -> &[ContactPointReport] {
         &self.point_reports
+    }
+    /// The impulse solver's parameters (may be changed between steps).
+    pub fn solver_params_mut(&mut self) -> &mut SolverParams {
+        &mut self.params
     }
     /// Solver statistics.
     pub fn stats(&self) -> &StepStats {

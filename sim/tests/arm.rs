@@ -99,7 +99,39 @@ friction: { tray_ee: 0.5 }
     assert!(max_dev < 1e-4, "tray drifted {max_dev:.3e} m");
     assert!(max_slip < 1e-6, "tray slipped on the palm {max_slip:.3e} m");
     let palm = sim.pair("tray/ee_disk").unwrap();
-    assert!((palm.force_w - Vector3::new(0.0, 0.0, 9.81 * m_tray)).norm() < 1e-4, "{palm:?}");
+    assert!((palm.force_w - Vector3::new(0.0, 0.0, 9.81 * m_tray)).norm() < 1e-3, "{palm:?}");
     eprintln!("palm resting: max drift {max_dev:.3e} m, max slip {max_slip:.3e} m");
     assert_eq!(palm.sliding_points, 0);
+}
+
+#[test]
+fn joint_limits_are_stops_and_runs_are_deterministic() {
+    let text = "
+robot: { urdf: ../panda_with_disk.urdf, initial: { q: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785] } }
+tray: { urdf: ../tray.urdf, position: [2.0, 2.0, 0.011] }
+floor: { height: 0.0 }
+friction: { tray_ee: 0.5 }
+";
+    let run = || {
+        let mut sim = Sim::from_scene_str(text, &scenes(), "limits.yaml").unwrap();
+        let lower = sim.model().unwrap().limits().lower.clone();
+        let upper = sim.model().unwrap().limits().upper.clone();
+        // Joint 4 driven toward its upper stop (-0.0698), joint 1 toward its lower stop.
+        let mut worst = 0.0f64;
+        for _ in 0..1500 {
+            sim.step(&[-20.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0]);
+            let q = sim.q();
+            for i in 0..7 {
+                worst = worst.max(lower[i] - q[i]).max(q[i] - upper[i]);
+            }
+        }
+        (sim.q(), sim.v(), worst, upper[3])
+    };
+    let (q, v, worst, up3) = run();
+    assert!(worst < 1e-3, "limit overshoot {worst:.3e} rad");
+    assert!((q[3] - up3).abs() < 1e-3, "joint 4 not at its stop: {}", q[3]);
+    assert!(v[3].abs() < 1e-6, "joint 4 still moving {}", v[3]);
+    let (q2, v2, _, _) = run();
+    assert_eq!(q, q2, "not deterministic");
+    assert_eq!(v, v2);
 }

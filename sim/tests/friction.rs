@@ -42,7 +42,7 @@ fn check_incline(body: (Shape, MassProperties, f64), mu: f64, tan_ratio: f64) {
     if tan_ratio < 1.0 {
         // Sticks: no creep at all.
         assert!(disp.norm() < 1e-7, "tan/mu {tan_ratio}: crept {:.3e} m", disp.norm());
-        assert!(v.norm() < 1e-9, "velocity {:.3e}", v.norm());
+        assert!(v.norm() < 1e-7, "velocity {:.3e}", v.norm());
     } else {
         let a_expect = G * (angle.sin() - mu * angle.cos());
         let a = v.dot(&d) / t_end;
@@ -83,7 +83,7 @@ fn tray_pushed_on_supports_stops_after_v2_over_2mug() {
             let p0 = Vector3::new(0.7, 0.0, 0.485);
             let mut sim = tray_on_supports(p0, dir * v0, mu);
             let mut steps = 0;
-            while sim.tray_twist().0.norm() > 1e-9 || steps < 10 {
+            while sim.tray_twist().0.norm() > 1e-6 || steps < 10 {
                 sim.step(&NO_TORQUE);
                 steps += 1;
                 assert!(steps < 5000, "did not stop");

@@ -79,7 +79,7 @@ fn tray_wall_scene_loads_tray_balanced_on_palm() {
     sim.step(&tau);
     let palm = sim.pair("tray/ee_disk").unwrap();
     assert!(palm.active_points >= 3, "{palm:?}");
-    assert!((palm.force_w - Vector3::new(0.0, 0.0, 9.81)).norm() < 1e-6, "{palm:?}");
+    assert!((palm.force_w - Vector3::new(0.0, 0.0, 9.81)).norm() < 1e-4, "{palm:?}");
     assert_eq!(sim.pair("tray/wall").unwrap().active_points, 0);
 }
 

@@ -94,10 +94,11 @@ pub(super) fn tray(o: &[f64; 3], d: &[f64; 3], r: f64, r_in: f64, z0: f64, z_pla
     // Fast path: the ray crosses the rim-top plane and the plate plane both inside the cavity
     // radius, going down; the cavity is convex, so the plate is the first hit.
     if d[2] < 0.0 && o[2] > z1 {
-        let t1 = (z1 - o[2]) / d[2];
+        let inv_dz = 1.0 / d[2];
+        let t1 = (z1 - o[2]) * inv_dz;
         let (x1, y1) = (o[0] + t1 * d[0], o[1] + t1 * d[1]);
         if x1 * x1 + y1 * y1 < r_in2 {
-            let tp = (z_plate - o[2]) / d[2];
+            let tp = (z_plate - o[2]) * inv_dz;
             let (xp, yp) = (o[0] + tp * d[0], o[1] + tp * d[1]);
             if xp * xp + yp * yp < r_in2 {
                 return Some(Hit { t: tp, face: Face::Top, x: xp, y: yp });

@@ -115,11 +115,7 @@ impl RayFrame {
     #[inline(always)]
     fn dir(&self, a: f64, b: f64) -> [f64; 3] {
         let m = &self.m;
-        [
-            m[0][0] * a + m[0][1] * b + m[0][2],
-            m[1][0] * a + m[1][1] * b + m[1][2],
-            m[2][0] * a + m[2][1] * b + m[2][2],
-        ]
+        [m[0][0] * a + m[0][1] * b + m[0][2], m[1][0] * a + m[1][1] * b + m[1][2], m[2][0] * a + m[2][1] * b + m[2][2]]
     }
 }
 
@@ -150,6 +146,12 @@ const ID_FLOOR: u16 = 1;
 const ID_SUPPORT: u16 = 16; // + 8 * support + 2 * axis + sign
 const ID_TRAY: u16 = 1024; // + face / material
 const ID_EE: u16 = 1040;
+
+/// Whether a surface id is the tray's plate top (plain, or a white or black tag cell).
+#[inline(always)]
+fn is_plate_top(id: u16) -> bool {
+    (ID_TRAY..=ID_TRAY + 2).contains(&id)
+}
 
 /// Maximum number of supports the renderer's per-frame setup holds (no allocation per frame).
 const MAX_BOXES: usize = 8;
@@ -184,6 +186,8 @@ pub struct Camera {
     /// Corner samples, `(width + 1) * (height + 1)`.
     corner_val: Vec<f32>,
     corner_id: Vec<u16>,
+    /// Tray-frame plate-top hit point of corner samples that see the plate top.
+    corner_xy: Vec<[f32; 2]>,
 }
 
 impl Camera {
@@ -223,6 +227,7 @@ impl Camera {
             floor_shade: (scene.albedo_floor * (scene.ambient + scene.diffuse * light_z.max(0.0))) as f32,
             corner_val: vec![0.0; n],
             corner_id: vec![0; n],
+            corner_xy: vec![[0.0; 2]; n],
             params,
             scene,
         })
@@ -274,7 +279,9 @@ impl Camera {
                     r.v1 = r.v1.max(v);
                 }
                 // A corner behind the camera: the body may be anywhere in the image.
-                _ => return Rect { u0: f64::NEG_INFINITY, u1: f64::INFINITY, v0: f64::NEG_INFINITY, v1: f64::INFINITY },
+                _ => {
+                    return Rect { u0: f64::NEG_INFINITY, u1: f64::INFINITY, v0: f64::NEG_INFINITY, v1: f64::INFINITY };
+                }
             }
         }
         let margin = 1.0;
@@ -354,9 +361,23 @@ impl Camera {
         (s.albedo_tray, ID_TRAY)
     }
 
+    /// The floor (flat, so its shade is a constant) or nothing, for normalised ray `(a, b, 1)`.
+    #[inline(always)]
+    fn floor_or_background(&self, f: &FrameSetup, a: f64, b: f64) -> Sample {
+        let m = &f.world.m;
+        let dz = m[2][0] * a + m[2][1] * b + m[2][2];
+        // The ray meets the floor ahead (t > 0) iff the floor is on the side it heads to.
+        if (self.scene.floor_z_m - f.world.o[2]) * dz > 0.0 {
+            (self.floor_shade, ID_FLOOR)
+        } else {
+            (self.scene.background as f32, ID_BACKGROUND)
+        }
+    }
+
     /// Casts the ray of sample position `(u, v)` (pixel coordinates).
     #[inline]
-    fn sample(&self, f: &FrameSetup, u: f64, v: f64) -> Sample {
+    /// If the ray hits the plate top, `plate_xy` receives the tray-frame hit point.
+    fn sample(&self, f: &FrameSetup, u: f64, v: f64, plate_xy: &mut [f32; 2]) -> Sample {
         let p = &self.params;
         let s = &self.scene;
         let a = (u - p.cx_px) * self.inv_fx;
@@ -368,33 +389,14 @@ impl Camera {
         let in_box = f.rect_boxes[..s.supports.len()].iter().any(|r| r.contains(u, v));
         let ow = &f.world.o;
         if !(in_tray || in_ee || in_box) {
-            // Fast path: only the floor (flat, so its shade is a constant) or nothing.
-            let m = &f.world.m;
-            let dz = m[2][0] * a + m[2][1] * b + m[2][2];
-            let t = (s.floor_z_m - ow[2]) / dz;
-            return if t > 0.0 && t.is_finite() { (self.floor_shade, ID_FLOOR) } else { (s.background as f32, ID_BACKGROUND) };
+            return self.floor_or_background(f, a, b);
         }
 
-        // (t, what): what = 0 floor, 1 + i box i, 100 tray, 200 ee.
+        // (t, what): what = 0 floor, 1 + i box i, 100 tray, 200 ee. The bodies first, the
+        // floor last (its test needs no division when a body is hit in front of it).
         let dw = f.world.dir(a, b);
         let mut best_t = f64::INFINITY;
         let mut best: Option<(u16, Hit)> = None;
-        if dw[2] != 0.0 {
-            let t = (s.floor_z_m - ow[2]) / dw[2];
-            if t > 0.0 {
-                best_t = t;
-                best = Some((0, Hit { t, face: Face::Top, x: 0.0, y: 0.0 }));
-            }
-        }
-        for (i, (bx, r)) in s.supports.iter().zip(&f.rect_boxes).enumerate() {
-            if r.contains(u, v)
-                && let Some(h) = geometry::aabb(ow, &dw, &bx.center_m, &bx.half_extents_m)
-                && h.t < best_t
-            {
-                best_t = h.t;
-                best = Some((1 + i as u16, h));
-            }
-        }
         if in_tray {
             let d = f.tray.dir(a, b);
             let z0 = -0.5 * s.tray_height_m;
@@ -406,8 +408,7 @@ impl Camera {
                 z0,
                 z0 + s.tray_plate_thickness_m,
                 -z0,
-            ) && h.t < best_t
-            {
+            ) {
                 best_t = h.t;
                 best = Some((100, h));
             }
@@ -418,8 +419,23 @@ impl Camera {
             if let Some(h) = geometry::cylinder(&f.ee.o, &d, s.ee_radius_m, -he, he)
                 && h.t < best_t
             {
+                best_t = h.t;
                 best = Some((200, h));
             }
+        }
+        for (i, (bx, r)) in s.supports.iter().zip(&f.rect_boxes).enumerate() {
+            if r.contains(u, v)
+                && let Some(h) = geometry::aabb(ow, &dw, &bx.center_m, &bx.half_extents_m)
+                && h.t < best_t
+            {
+                best_t = h.t;
+                best = Some((1 + i as u16, h));
+            }
+        }
+        // Floor ahead (t = num / dz > 0) and nearer than best_t: (num - best_t dz) / dz < 0.
+        let num = s.floor_z_m - ow[2];
+        if num * dw[2] > 0.0 && (num - best_t * dw[2]) * dw[2] < 0.0 {
+            best = Some((0, Hit { t: num / dw[2], face: Face::Top, x: 0.0, y: 0.0 }));
         }
         let Some((what, h)) = best else {
             return (s.background as f32, ID_BACKGROUND);
@@ -434,6 +450,7 @@ impl Camera {
                 };
                 match h.face {
                     Face::Top if what == 100 => {
+                        *plate_xy = [h.x as f32, h.y as f32];
                         let (albedo, id) = self.plate_texture(h.x, h.y);
                         (shade(albedo, l[2]), id)
                     }
@@ -451,9 +468,7 @@ impl Camera {
                 }
             }
             i => {
-                let Face::BoxFace(axis, positive) = h.face else {
-                    unreachable!("boxes have box faces only")
-                };
+                let Face::BoxFace(axis, positive) = h.face else { unreachable!("boxes have box faces only") };
                 let sign = if positive { 1.0 } else { -1.0 };
                 let id = ID_SUPPORT + 8 * (i - 1) + 2 * axis as u16 + positive as u16;
                 (shade(s.albedo_support, sign * f.light_w[axis as usize]), id)
@@ -472,7 +487,12 @@ impl Camera {
     ) -> Result<(), CameraError> {
         let (w, h) = (self.params.width_px, self.params.height_px);
         if out.width != w || out.height != h || out.data.len() != w as usize * h as usize {
-            return Err(CameraError::ImageSize { expected_w: w, expected_h: h, found_w: out.width, found_h: out.height });
+            return Err(CameraError::ImageSize {
+                expected_w: w,
+                expected_h: h,
+                found_w: out.width,
+                found_h: out.height,
+            });
         }
         let f = self.setup(x_w_tray, x_w_ee);
         let (w, h) = (w as usize, h as usize);
@@ -481,10 +501,26 @@ impl Camera {
         // Pass 1: the pixel-corner grid.
         let mut vals = std::mem::take(&mut self.corner_val);
         let mut ids = std::mem::take(&mut self.corner_id);
+        let mut xys = std::mem::take(&mut self.corner_xy);
+        let n_boxes = self.scene.supports.len();
         for j in 0..=h {
             let v = j as f64 - 0.5;
+            let b = (v - self.params.cy_px) * self.inv_fy;
+            // Columns where some object may be seen on this row; the rest is floor or sky.
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for r in [&f.rect_tray, &f.rect_ee].into_iter().chain(&f.rect_boxes[..n_boxes]) {
+                if v >= r.v0 && v <= r.v1 {
+                    lo = lo.min(r.u0);
+                    hi = hi.max(r.u1);
+                }
+            }
             for i in 0..=w {
-                let (val, id) = self.sample(&f, i as f64 - 0.5, v);
+                let u = i as f64 - 0.5;
+                let (val, id) = if u >= lo && u <= hi {
+                    self.sample(&f, u, v, &mut xys[j * stride + i])
+                } else {
+                    self.floor_or_background(&f, (u - self.params.cx_px) * self.inv_fx, b)
+                };
                 vals[j * stride + i] = val;
                 ids[j * stride + i] = id;
             }
@@ -495,30 +531,55 @@ impl Camera {
         let inv_n = 1.0 / n as f64;
         let inv_nn = 1.0 / (n * n) as f32;
         let sigma = self.params.noise_std as f32;
+        let mut scratch_xy = [0.0f32; 2];
+        let plate_light = (self.scene.ambient + self.scene.diffuse * f.light_tray[2].max(0.0)) as f32;
         let mut rng = SplitMix64::new(self.params.seed ^ frame_index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         for j in 0..h {
             for i in 0..w {
                 let k = j * stride + i;
                 let id = ids[k];
+                let corners = [k, k + 1, k + stride, k + stride + 1];
                 let mean = if ids[k + 1] == id && ids[k + stride] == id && ids[k + stride + 1] == id {
                     0.25 * (vals[k] + vals[k + 1] + vals[k + stride] + vals[k + stride + 1])
+                } else if corners.iter().all(|&c| is_plate_top(ids[c])) {
+                    // All four corners on the (flat) plate top, across tag cell edges: the
+                    // plate point of a sub-sample is the bilinear blend of the corners' points
+                    // (the exact map is projective; over one pixel the difference is ~1e-6 of
+                    // a pixel), and only the texture varies.
+                    let [p00, p10, p01, p11] = corners.map(|c| xys[c]);
+                    let mut acc = 0.0f32;
+                    for sj in 0..n {
+                        let fy = ((sj as f64 + 0.5) * inv_n) as f32;
+                        for si in 0..n {
+                            let fx = ((si as f64 + 0.5) * inv_n) as f32;
+                            let lerp = |d: usize| {
+                                let top = p00[d] + fx * (p10[d] - p00[d]);
+                                let bottom = p01[d] + fx * (p11[d] - p01[d]);
+                                top + fy * (bottom - top)
+                            };
+                            acc += self.plate_texture(lerp(0) as f64, lerp(1) as f64).0 as f32;
+                        }
+                    }
+                    acc * inv_nn * plate_light
                 } else {
                     let mut acc = 0.0f32;
                     for sj in 0..n {
                         let v = j as f64 - 0.5 + (sj as f64 + 0.5) * inv_n;
                         for si in 0..n {
                             let u = i as f64 - 0.5 + (si as f64 + 0.5) * inv_n;
-                            acc += self.sample(&f, u, v).0;
+                            acc += self.sample(&f, u, v, &mut scratch_xy).0;
                         }
                     }
                     acc * inv_nn
                 };
                 let noise = if sigma > 0.0 { sigma * rng.gaussian() } else { 0.0 };
-                out.data[j * w + i] = (mean * 255.0 + noise).round().clamp(0.0, 255.0) as u8;
+                // Round half up; `as u8` saturates below 0 and above 255.
+                out.data[j * w + i] = (mean * 255.0 + noise + 0.5) as u8;
             }
         }
         self.corner_val = vals;
         self.corner_id = ids;
+        self.corner_xy = xys;
         Ok(())
     }
 }
@@ -558,5 +619,82 @@ impl SplitMix64 {
         let sum: u32 = (0..4).map(|k| ((r >> (16 * k)) & 0xFFFF) as u32).sum();
         let u = sum as f32 / 65536.0; // sum of 4 uniforms in [0, 1)
         (u - 2.0) * 3.0f32.sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A camera looking (nearly) straight down from `height` m above the floor at x = 0.5,
+    /// light from straight above, nothing in the scene but the floor and a thin EE disk.
+    fn top_down(aa: u32, noise_std: f64) -> Camera {
+        let params = CameraParams {
+            position_m: [0.5, 0.0, 1.5],
+            look_at_m: [0.5 + 1e-4, 0.0, 0.0],
+            noise_std,
+            aa_samples_per_axis: aa,
+            ..Default::default()
+        };
+        let scene = SceneParams {
+            tags: vec![],
+            supports: vec![],
+            ee_thickness_m: 1e-5,
+            light_dir: [0.0, 0.0, 1.0],
+            ..Default::default()
+        };
+        Camera::new(params, scene).unwrap()
+    }
+
+    /// Area anti-aliasing: the disk's coverage summed over pixels equals its projected area,
+    /// `pi (f r / Z)^2` (a disk parallel to the image plane projects to a circle anywhere in the
+    /// image), here off-centre so the screen-rectangle culling is exercised too.
+    #[test]
+    fn disk_coverage_equals_projected_area() {
+        let away = Isometry3::translation(50.0, 0.0, -10.0);
+        for (aa, tol) in [(4, 2e-3), (1, 2e-2)] {
+            let mut cam = top_down(aa, 0.0);
+            let mut img = cam.new_image();
+            let z_disk = 0.5;
+            let x_w_ee = Isometry3::translation(0.5 + 0.25, 0.1, z_disk);
+            cam.render(&away, &x_w_ee, 0, &mut img).unwrap();
+            let floor = img.data[0] as f64;
+            let p = cam.project(&Point3::new(0.75, 0.1, z_disk)).unwrap();
+            let disk = img.data[p[1] as usize * img.width as usize + p[0] as usize] as f64;
+            assert!(disk - floor > 50.0, "disk {disk} vs floor {floor}");
+            let coverage: f64 = img.data.iter().map(|&v| (v as f64 - floor) / (disk - floor)).sum();
+            let depth = 1.5 - z_disk - 0.5e-5;
+            let expected = std::f64::consts::PI * (600.0 * 0.0725 / depth).powi(2);
+            let rel = (coverage - expected).abs() / expected;
+            assert!(rel < tol, "aa {aa}: coverage {coverage} px^2 vs {expected}, rel {rel}");
+        }
+    }
+
+    /// Noise: seeded (same frame, same image; next frame, new noise), zero mean, the set std.
+    #[test]
+    fn pixel_noise_is_seeded_with_the_set_std() {
+        let away = Isometry3::translation(50.0, 0.0, -10.0);
+        let mut cam = top_down(1, 4.0);
+        let (mut a, mut b, mut c) = (cam.new_image(), cam.new_image(), cam.new_image());
+        cam.render(&away, &away, 3, &mut a).unwrap();
+        cam.render(&away, &away, 3, &mut b).unwrap();
+        cam.render(&away, &away, 4, &mut c).unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        // Every pixel sees the floor: gray level 255 * floor_shade before noise.
+        let level = 255.0 * cam.floor_shade as f64;
+        let n = a.data.len() as f64;
+        let mean = a.data.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let std = (a.data.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!((mean - level).abs() < 0.05, "noise mean {mean} vs level {level}");
+        assert!((std - (16.0f64 + 1.0 / 12.0).sqrt()).abs() < 0.1, "noise std {std}");
+    }
+
+    #[test]
+    fn wrong_image_size_is_an_error() {
+        let mut cam = top_down(1, 0.0);
+        let mut img = MonoImage::new(10, 10);
+        let x = Isometry3::identity();
+        assert!(matches!(cam.render(&x, &x, 0, &mut img), Err(CameraError::ImageSize { .. })));
     }
 }

@@ -36,7 +36,7 @@ pub struct CameraParams {
     pub noise_std: f64,
     /// Seed of the pixel noise. Default 7.
     pub seed: u64,
-    /// Samples per axis inside an edge pixel (area anti-aliasing), 1..=8. Default 4.
+    /// Samples per axis inside an edge pixel (area anti-aliasing), 1..=8. Default 3.
     pub aa_samples_per_axis: u32,
 }
 
@@ -55,17 +55,13 @@ impl Default for CameraParams {
             latency_s: 0.03,
             noise_std: 2.0,
             seed: 7,
-            aa_samples_per_axis: 4,
+            aa_samples_per_axis: 3,
         }
     }
 }
 
 fn check(ok: bool, field: &'static str, rule: &'static str, value: impl std::fmt::Debug) -> Result<(), CameraError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(CameraError::InvalidParameter { field, rule, value: format!("{value:?}") })
-    }
+    if ok { Ok(()) } else { Err(CameraError::InvalidParameter { field, rule, value: format!("{value:?}") }) }
 }
 
 fn positive(x: f64) -> bool {
@@ -96,18 +92,8 @@ impl CameraParams {
             self.look_at_m,
         )?;
         check(positive(self.rate_hz), "rate_hz", "finite and > 0", self.rate_hz)?;
-        check(
-            self.latency_s.is_finite() && self.latency_s >= 0.0,
-            "latency_s",
-            "finite and >= 0",
-            self.latency_s,
-        )?;
-        check(
-            self.noise_std.is_finite() && self.noise_std >= 0.0,
-            "noise_std",
-            "finite and >= 0",
-            self.noise_std,
-        )?;
+        check(self.latency_s.is_finite() && self.latency_s >= 0.0, "latency_s", "finite and >= 0", self.latency_s)?;
+        check(self.noise_std.is_finite() && self.noise_std >= 0.0, "noise_std", "finite and >= 0", self.noise_std)?;
         check(
             (1..=8).contains(&self.aa_samples_per_axis),
             "aa_samples_per_axis",
@@ -193,12 +179,7 @@ pub fn default_tag_layout() -> Vec<TagPlacement> {
     (0..8)
         .map(|k| {
             let angle = k as f64 * std::f64::consts::FRAC_PI_4;
-            TagPlacement {
-                id: k,
-                center_m: [0.16 * angle.cos(), 0.16 * angle.sin()],
-                yaw_rad: angle,
-                size_m: 0.06,
-            }
+            TagPlacement { id: k, center_m: [0.16 * angle.cos(), 0.16 * angle.sin()], yaw_rad: angle, size_m: 0.06 }
         })
         .collect()
 }
@@ -327,7 +308,12 @@ impl SceneParams {
         check(positive(self.ee_thickness_m), "ee_thickness_m", "finite and > 0", self.ee_thickness_m)?;
         for b in &self.supports {
             check(finite3(&b.center_m), "supports.center_m", "finite", b.center_m)?;
-            check(b.half_extents_m.iter().all(|&h| positive(h)), "supports.half_extents_m", "finite and > 0", b.half_extents_m)?;
+            check(
+                b.half_extents_m.iter().all(|&h| positive(h)),
+                "supports.half_extents_m",
+                "finite and > 0",
+                b.half_extents_m,
+            )?;
         }
         check(self.floor_z_m.is_finite(), "floor_z_m", "finite", self.floor_z_m)?;
         check(

@@ -57,10 +57,12 @@ pub const CODES: [u64; N_CODES] = [
 ];
 
 /// Column of data cell i, counted from the outer edge of the black border (`bit_x`).
-pub const BIT_X: [u8; N_BITS] = [1, 2, 3, 4, 5, 2, 3, 4, 3, 6, 6, 6, 6, 6, 5, 5, 5, 4, 6, 5, 4, 3, 2, 5, 4, 3, 4, 1, 1, 1, 1, 1, 2, 2, 2, 3];
+pub const BIT_X: [u8; N_BITS] =
+    [1, 2, 3, 4, 5, 2, 3, 4, 3, 6, 6, 6, 6, 6, 5, 5, 5, 4, 6, 5, 4, 3, 2, 5, 4, 3, 4, 1, 1, 1, 1, 1, 2, 2, 2, 3];
 
 /// Row of data cell i, counted from the outer edge of the black border (`bit_y`).
-pub const BIT_Y: [u8; N_BITS] = [1, 1, 1, 1, 1, 2, 2, 2, 3, 1, 2, 3, 4, 5, 2, 3, 4, 3, 6, 6, 6, 6, 6, 5, 5, 5, 4, 6, 5, 4, 3, 2, 5, 4, 3, 4];
+pub const BIT_Y: [u8; N_BITS] =
+    [1, 1, 1, 1, 1, 2, 2, 2, 3, 1, 2, 3, 4, 5, 2, 3, 4, 3, 6, 6, 6, 6, 6, 5, 5, 5, 4, 6, 5, 4, 3, 2, 5, 4, 3, 4];
 
 /// The tag's cells: bit `row * 10 + col` is set where the cell is white; col grows along the
 /// printed image's x (to the right), row along its y (downwards), both from the outer corner of
