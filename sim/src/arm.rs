@@ -6,9 +6,7 @@
 //! `M^-1 J^T lambda`, and `q += h v` (semi-implicit Euler).
 
 use nalgebra::{Cholesky, Const, Isometry3, Matrix6xX, SMatrix, UnitQuaternion, Vector3, Vector6};
-use palmflow_model::{
-    Data, FrameId, Model, ReferenceFrame, crba, forward_kinematics, nonlinear_effects,
-};
+use palmflow_model::{Data, FrameId, Model, ReferenceFrame, crba, forward_kinematics, nonlinear_effects};
 
 use crate::solver::{ArmVec, NV};
 
@@ -119,12 +117,7 @@ pub(crate) struct IkResult {
 
 /// Damped least squares for `frame` at `target` (position and orientation), staying near `q0`
 /// (a weak pull in the null space), within the joint limits.
-pub(crate) fn solve_ik(
-    model: &Model,
-    frame: FrameId,
-    target: &Isometry3<f64>,
-    q0: &ArmVec,
-) -> IkResult {
+pub(crate) fn solve_ik(model: &Model, frame: FrameId, target: &Isometry3<f64>, q0: &ArmVec) -> IkResult {
     let mut data = Data::new(model);
     let lim = model.limits();
     let lower = ArmVec::from_column_slice(&lim.lower);
@@ -142,11 +135,7 @@ pub(crate) fn solve_ik(
         let err = Vector6::new(dp.x, dp.y, dp.z, dw.x, dw.y, dw.z);
         residual = err.norm();
         if residual < 1e-12 {
-            return IkResult {
-                q,
-                residual,
-                iterations: it,
-            };
+            return IkResult { q, residual, iterations: it };
         }
         kin.frame_jacobian(frame, ReferenceFrame::LocalWorldAligned, &mut jac);
         let j = SMatrix::<f64, 6, NV>::from_fn(|r, c| jac[(r, c)]);
@@ -160,9 +149,5 @@ pub(crate) fn solve_ik(
         q += dq;
         q = q.zip_zip_map(&lower, &upper, |x, lo, hi| x.clamp(lo, hi));
     }
-    IkResult {
-        q,
-        residual,
-        iterations: 500,
-    }
+    IkResult { q, residual, iterations: 500 }
 }

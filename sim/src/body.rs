@@ -47,11 +47,7 @@ impl MassProperties {
 
     /// Composite of `self` and a point mass `m` at `p_b` (body frame).
     pub fn with_point_mass(&self, m: f64, p_b: &Vector3<f64>) -> MassProperties {
-        self.combine(&MassProperties {
-            mass: m,
-            p_b_com: *p_b,
-            inertia_com_b: Matrix3::zeros(),
-        })
+        self.combine(&MassProperties { mass: m, p_b_com: *p_b, inertia_com_b: Matrix3::zeros() })
     }
 
     /// Composite rigid body of two mass distributions expressed in the same frame.
@@ -96,10 +92,7 @@ impl FreeBody {
     ) -> FreeBody {
         let r_w_b = x_w_b.rotation;
         let p_w_com = x_w_b * nalgebra::Point3::from(props.p_b_com);
-        let inv_inertia_b = props
-            .inertia_com_b
-            .try_inverse()
-            .expect("inertia validated positive definite");
+        let inv_inertia_b = props.inertia_com_b.try_inverse().expect("inertia validated positive definite");
         let w_b = r_w_b.inverse() * w_w;
         let v_w_com = v_w_origin + w_w.cross(&(p_w_com.coords - x_w_b.translation.vector));
         FreeBody {
@@ -134,8 +127,7 @@ impl FreeBody {
     }
 
     pub fn kinetic_energy(&self) -> f64 {
-        0.5 * self.props.mass * self.v_w_com.norm_squared()
-            + 0.5 * self.pi_b.dot(&(self.inv_inertia_b * self.pi_b))
+        0.5 * self.props.mass * self.v_w_com.norm_squared() + 0.5 * self.pi_b.dot(&(self.inv_inertia_b * self.pi_b))
     }
 
     /// Angular momentum about the COM [world].

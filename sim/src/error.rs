@@ -6,7 +6,9 @@ use std::path::PathBuf;
 /// do.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("cannot read scene file {path}: {source}; check the path (relative paths are resolved against the working directory)")]
+    #[error(
+        "cannot read scene file {path}: {source}; check the path (relative paths are resolved against the working directory)"
+    )]
     Io {
         path: PathBuf,
         #[source]
@@ -15,38 +17,17 @@ pub enum SimError {
     #[error("scene file {path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{file}: field `{field}`: expected {expected}, found {found}; {fix}")]
-    Invalid {
-        file: String,
-        field: String,
-        expected: String,
-        found: String,
-        fix: String,
-    },
+    Invalid { file: String, field: String, expected: String, found: String, fix: String },
     #[error("{file}: field `{field}` names URDF {urdf}: {message}")]
-    Urdf {
-        file: String,
-        field: String,
-        urdf: PathBuf,
-        message: String,
-    },
-    #[error("{file}: the initial state interpenetrates: {pair} overlap by {depth_m:.6} m at [{x:.4}, {y:.4}, {z:.4}]; move {what} so that they touch at most (gap >= 0)")]
-    Interpenetration {
-        file: String,
-        pair: String,
-        what: String,
-        depth_m: f64,
-        x: f64,
-        y: f64,
-        z: f64,
-    },
-    #[error("{file}: inverse kinematics for `{field}` did not reach the target: residual {residual:.3e} (position m / orientation rad) after {iterations} iterations; {fix}")]
-    Ik {
-        file: String,
-        field: String,
-        residual: f64,
-        iterations: usize,
-        fix: String,
-    },
+    Urdf { file: String, field: String, urdf: PathBuf, message: String },
+    #[error(
+        "{file}: the initial state interpenetrates: {pair} overlap by {depth_m:.6} m at [{x:.4}, {y:.4}, {z:.4}]; move {what} so that they touch at most (gap >= 0)"
+    )]
+    Interpenetration { file: String, pair: String, what: String, depth_m: f64, x: f64, y: f64, z: f64 },
+    #[error(
+        "{file}: inverse kinematics for `{field}` did not reach the target: residual {residual:.3e} (position m / orientation rad) after {iterations} iterations; {fix}"
+    )]
+    Ik { file: String, field: String, residual: f64, iterations: usize, fix: String },
 }
 
 impl SimError {

@@ -19,11 +19,7 @@ pub enum Shape {
     /// Solid cylinder centred on the origin, axis = local z [m].
     Cylinder { radius: f64, half_height: f64 },
     /// Capsule: all points within `radius` of the segment `a`-`b` (local coordinates) [m].
-    Capsule {
-        a: Vector3<f64>,
-        b: Vector3<f64>,
-        radius: f64,
-    },
+    Capsule { a: Vector3<f64>, b: Vector3<f64>, radius: f64 },
 }
 
 impl Shape {
@@ -31,10 +27,7 @@ impl Shape {
     pub fn bounding_radius(&self) -> f64 {
         match *self {
             Shape::Cuboid { half_extents } => half_extents.norm(),
-            Shape::Cylinder {
-                radius,
-                half_height,
-            } => (radius * radius + half_height * half_height).sqrt(),
+            Shape::Cylinder { radius, half_height } => (radius * radius + half_height * half_height).sqrt(),
             Shape::Capsule { a, b, radius } => 0.5 * (b - a).norm() + radius,
         }
     }
@@ -76,12 +69,7 @@ impl ParryShape {
             Shape::Capsule { radius, .. } => (0.25 * radius).min(SKIN),
         };
         let core = Self::kind_of(shape, skin);
-        ParryShape {
-            kind: full.kind,
-            core: core.kind,
-            skin,
-            x_local_parry: full.x_local_parry,
-        }
+        ParryShape { kind: full.kind, core: core.kind, skin, x_local_parry: full.x_local_parry }
     }
 
     fn kind_of(shape: &Shape, s: f64) -> ParryShape {
@@ -93,10 +81,7 @@ impl ParryShape {
                 skin: 0.0,
                 x_local_parry: Isometry3::identity(),
             },
-            Shape::Cylinder {
-                radius,
-                half_height,
-            } => ParryShape {
+            Shape::Cylinder { radius, half_height } => ParryShape {
                 kind: ParryKind::Cylinder(Cylinder::new(half_height - s, radius - s)),
                 core: dummy,
                 skin: 0.0,
@@ -149,10 +134,7 @@ pub(crate) struct Narrowphase {
 
 impl Narrowphase {
     pub(crate) fn new() -> Narrowphase {
-        Narrowphase {
-            simplex: VoronoiSimplex::new(),
-            epa: EPA::new(),
-        }
+        Narrowphase { simplex: VoronoiSimplex::new(), epa: EPA::new() }
     }
 
     /// Contact of shape a at `x_w_a` and shape b at `x_w_b` if their distance is below
@@ -186,8 +168,7 @@ impl Narrowphase {
         }
         let g1 = ParryShape::support_map(&a.kind);
         let g2 = ParryShape::support_map(&b.kind);
-        self.simplex
-            .reset(CsoPoint::from_shapes(&pos12, g1, g2, dir));
+        self.simplex.reset(CsoPoint::from_shapes(&pos12, g1, g2, dir));
         let mut res = gjk::closest_points(&pos12, g1, g2, prediction, true, &mut self.simplex);
         if res == GJKResult::Intersection {
             res = match self.epa.closest_points(&pos12, g1, g2, &self.simplex) {
@@ -201,12 +182,7 @@ impl Narrowphase {
                 let p_a = pos1 * from_pvec(p1);
                 let p_b = pos1 * from_pvec(p2_in_1);
                 let n_ab = pos1.rotation * from_pvec(n1).coords;
-                Some(PointContact {
-                    p_a: p_a.coords,
-                    p_b: p_b.coords,
-                    n_ab,
-                    dist,
-                })
+                Some(PointContact { p_a: p_a.coords, p_b: p_b.coords, n_ab, dist })
             }
             _ => None,
         }
@@ -223,10 +199,7 @@ fn from_pvec(v: PVector) -> nalgebra::Point3<f64> {
 
 fn to_pose(x: &Isometry3<f64>) -> Pose {
     let q = x.rotation.quaternion();
-    Pose::from_parts(
-        to_pvec(&x.translation.vector),
-        PRotation::from_xyzw(q.i, q.j, q.k, q.w),
-    )
+    Pose::from_parts(to_pvec(&x.translation.vector), PRotation::from_xyzw(q.i, q.j, q.k, q.w))
 }
 
 #[cfg(test)]
@@ -236,13 +209,8 @@ mod tests {
     #[test]
     fn cylinder_on_box_contact_is_along_z() {
         let mut np = Narrowphase::new();
-        let cyl = ParryShape::new(&Shape::Cylinder {
-            radius: 0.2,
-            half_height: 0.01,
-        });
-        let bx = ParryShape::new(&Shape::Cuboid {
-            half_extents: Vector3::new(0.2, 0.01, 0.024),
-        });
+        let cyl = ParryShape::new(&Shape::Cylinder { radius: 0.2, half_height: 0.01 });
+        let bx = ParryShape::new(&Shape::Cuboid { half_extents: Vector3::new(0.2, 0.01, 0.024) });
         // Box top at z = 0.0; cylinder bottom at z = -0.001 (1 mm penetration).
         let x_box = Isometry3::translation(0.0, 0.0, -0.024);
         let x_cyl = Isometry3::translation(0.05, 0.0, 0.009);

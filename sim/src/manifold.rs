@@ -68,10 +68,7 @@ pub struct Manifold {
 
 impl Default for Manifold {
     fn default() -> Self {
-        Manifold {
-            points: [ManifoldPoint::ZERO; MAX_MANIFOLD_POINTS],
-            len: 0,
-        }
+        Manifold { points: [ManifoldPoint::ZERO; MAX_MANIFOLD_POINTS], len: 0 }
     }
 }
 
@@ -96,10 +93,7 @@ impl Manifold {
 #[derive(Clone, Copy, Debug)]
 enum Feature {
     Face(Face),
-    Line {
-        p0: Vector3<f64>,
-        p1: Vector3<f64>,
-    },
+    Line { p0: Vector3<f64>, p1: Vector3<f64> },
     None,
 }
 
@@ -165,16 +159,10 @@ fn feature_facing(shape: &Shape, x: &Isometry3<f64>, dir: &Vector3<f64>) -> Feat
                 n: axes[best] * s,
                 e1: axes[i1],
                 e2: axes[i2],
-                region: Region::Rect {
-                    h1: half_extents[i1],
-                    h2: half_extents[i2],
-                },
+                region: Region::Rect { h1: half_extents[i1], h2: half_extents[i2] },
             })
         }
-        Shape::Cylinder {
-            radius,
-            half_height,
-        } => {
+        Shape::Cylinder { radius, half_height } => {
             let a = r * Vector3::z();
             let d = a.dot(dir);
             if d.abs() >= COS_FACE {
@@ -188,10 +176,7 @@ fn feature_facing(shape: &Shape, x: &Isometry3<f64>, dir: &Vector3<f64>) -> Feat
                 })
             } else if d.abs() <= SIN_SIDE {
                 let u = (dir - a * d).normalize();
-                Feature::Line {
-                    p0: c - a * half_height + u * radius,
-                    p1: c + a * half_height + u * radius,
-                }
+                Feature::Line { p0: c - a * half_height + u * radius, p1: c + a * half_height + u * radius }
             } else {
                 Feature::None
             }
@@ -207,10 +192,7 @@ fn feature_facing(shape: &Shape, x: &Isometry3<f64>, dir: &Vector3<f64>) -> Feat
             let d = ax.dot(dir);
             if d.abs() <= SIN_SIDE {
                 let u = (dir - ax * d).normalize();
-                Feature::Line {
-                    p0: pa.coords + u * radius,
-                    p1: pb.coords + u * radius,
-                }
+                Feature::Line { p0: pa.coords + u * radius, p1: pb.coords + u * radius }
             } else {
                 Feature::None
             }
@@ -259,38 +241,20 @@ pub(crate) fn contact_manifold(
         _ => {}
     }
     if out.len == 0 && pc.dist <= margin {
-        out.push(ManifoldPoint {
-            p_a: pc.p_a,
-            p_b: pc.p_b,
-            n: -pc.n_ab,
-            gap: pc.dist,
-            feature: 0x800,
-        });
+        out.push(ManifoldPoint { p_a: pc.p_a, p_b: pc.p_b, n: -pc.n_ab, gap: pc.dist, feature: 0x800 });
     }
 }
 
 /// Point of the patch on a's surface: gap along b's normal.
 fn point_on_a(x_a: Vector3<f64>, b: &Face, feature: u32) -> ManifoldPoint {
     let gap = (x_a - b.c).dot(&b.n);
-    ManifoldPoint {
-        p_a: x_a,
-        p_b: x_a - b.n * gap,
-        n: b.n,
-        gap,
-        feature,
-    }
+    ManifoldPoint { p_a: x_a, p_b: x_a - b.n * gap, n: b.n, gap, feature }
 }
 
 /// Point of the patch on b's surface: gap along a's normal (the face it touches).
 fn point_on_b(x_b: Vector3<f64>, a: &Face, feature: u32) -> ManifoldPoint {
     let gap = (x_b - a.c).dot(&a.n);
-    ManifoldPoint {
-        p_a: x_b - a.n * gap,
-        p_b: x_b,
-        n: -a.n,
-        gap,
-        feature,
-    }
+    ManifoldPoint { p_a: x_b - a.n * gap, p_b: x_b, n: -a.n, gap, feature }
 }
 
 fn push_if_close(out: &mut Manifold, p: ManifoldPoint, margin: f64) {
@@ -344,12 +308,7 @@ fn face_face(a: &Face, b: &Face, margin: f64, out: &mut Manifold) {
 }
 
 /// Parameter t in [0, 1] along p-q where it crosses segment r-s, if it does.
-fn segment_intersection(
-    p: &Vector2<f64>,
-    q: &Vector2<f64>,
-    r: &Vector2<f64>,
-    s: &Vector2<f64>,
-) -> Option<f64> {
+fn segment_intersection(p: &Vector2<f64>, q: &Vector2<f64>, r: &Vector2<f64>, s: &Vector2<f64>) -> Option<f64> {
     let d1 = q - p;
     let d2 = s - r;
     let den = d1.x * d2.y - d1.y * d2.x;
@@ -359,11 +318,7 @@ fn segment_intersection(
     let w = r - p;
     let t = (w.x * d2.y - w.y * d2.x) / den;
     let u = (w.x * d1.y - w.y * d1.x) / den;
-    if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
-        Some(t)
-    } else {
-        None
-    }
+    if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) { Some(t) } else { None }
 }
 
 /// Points on the boundary circle of disc face `d` (radius `r`) that lie inside face `o`.
@@ -430,11 +385,7 @@ fn disc_arcs(d: &Face, r: f64, o: &Face, d_is_a: bool, margin: f64, out: &mut Ma
                 angles.sort_by(|x, y| x.total_cmp(y));
                 for k in 0..n_ang {
                     let start = angles[k];
-                    let end = if k + 1 < n_ang {
-                        angles[k + 1]
-                    } else {
-                        angles[0] + TAU
-                    };
+                    let end = if k + 1 < n_ang { angles[k + 1] } else { angles[0] + TAU };
                     if end - start > 1e-12 && inside(0.5 * (start + end)) && n_arcs < 4 {
                         arcs[n_arcs] = (start, end);
                         n_arcs += 1;
@@ -453,15 +404,11 @@ fn disc_arcs(d: &Face, r: f64, o: &Face, d_is_a: bool, margin: f64, out: &mut Ma
     let side = if d_is_a { 0x100 } else { 0x200 };
     let at = |ang: f64| d.c + (d.e1 * ang.cos() + d.e2 * ang.sin()) * r;
     let make = |ang: f64, feature: u32| {
-        if d_is_a {
-            point_on_a(at(ang), o, feature)
-        } else {
-            point_on_b(at(ang), o, feature)
-        }
+        if d_is_a { point_on_a(at(ang), o, feature) } else { point_on_b(at(ang), o, feature) }
     };
     // Deepest point of the circle: gap(ang) affine in (cos, sin).
-    let n_meas = if d_is_a { o.n } else { o.n };
-    let (g1, g2) = (d.e1.dot(&n_meas), d.e2.dot(&n_meas));
+    // The gap of a point of d is measured along o's normal in both cases.
+    let (g1, g2) = (d.e1.dot(&o.n), d.e2.dot(&o.n));
     let amplitude = r * (g1 * g1 + g2 * g2).sqrt();
     let deepest = (-g2).atan2(-g1);
     for (ai, &(start, end)) in arcs[..n_arcs].iter().enumerate() {
@@ -508,14 +455,7 @@ fn convex_contains(poly: &[Vector2<f64>; 4], x: &Vector2<f64>) -> bool {
 
 /// A line on one shape's surface against a face of the other. `line_on_b`: the line belongs to
 /// shape b and the face to shape a.
-fn line_face(
-    p0: &Vector3<f64>,
-    p1: &Vector3<f64>,
-    f: &Face,
-    margin: f64,
-    line_on_b: bool,
-    out: &mut Manifold,
-) {
+fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_on_b: bool, out: &mut Manifold) {
     let to2 = |x: &Vector3<f64>| {
         let w = x - f.c;
         Vector2::new(w.dot(&f.e1), w.dot(&f.e2))
@@ -581,31 +521,16 @@ mod tests {
     fn run(sa: Shape, xa: Isometry3<f64>, sb: Shape, xb: Isometry3<f64>) -> Manifold {
         let mut np = Narrowphase::new();
         let mut m = Manifold::default();
-        contact_manifold(
-            &mut np,
-            &sa,
-            &ParryShape::new(&sa),
-            &xa,
-            &sb,
-            &ParryShape::new(&sb),
-            &xb,
-            0.005,
-            &mut m,
-        );
+        contact_manifold(&mut np, &sa, &ParryShape::new(&sa), &xa, &sb, &ParryShape::new(&sb), &xb, 0.005, &mut m);
         m
     }
 
-    const TRAY: Shape = Shape::Cylinder {
-        radius: 0.228,
-        half_height: 0.011,
-    };
+    const TRAY: Shape = Shape::Cylinder { radius: 0.228, half_height: 0.011 };
 
     #[test]
     fn tray_flat_on_support_strip() {
         // Support top face at z = 0.474, x in [0.6, 1.0], y in [0.14, 0.16].
-        let sup = Shape::Cuboid {
-            half_extents: Vector3::new(0.2, 0.01, 0.024),
-        };
+        let sup = Shape::Cuboid { half_extents: Vector3::new(0.2, 0.01, 0.024) };
         let x_sup = Isometry3::translation(0.8, 0.15, 0.45);
         let x_tray = Isometry3::translation(0.7, 0.0, 0.485);
         let m = run(TRAY, x_tray, sup, x_sup);
@@ -625,10 +550,7 @@ mod tests {
 
     #[test]
     fn disk_under_tray_full_rim_and_tilted_pivot() {
-        let disk = Shape::Cylinder {
-            radius: 0.0725,
-            half_height: 0.005,
-        };
+        let disk = Shape::Cylinder { radius: 0.0725, half_height: 0.005 };
         let x_tray = Isometry3::translation(0.7, 0.0, 0.485);
         // Palm top at 0.474 - 0.001 (1 mm gap).
         let x_disk = Isometry3::translation(0.6, 0.0, 0.468);
@@ -641,11 +563,7 @@ mod tests {
         let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 5f64.to_radians());
         let x_disk = Isometry3::from_parts(Vector3::new(0.6, 0.0, 0.466).into(), rot);
         let m = run(TRAY, x_tray, disk, x_disk);
-        let deepest = m
-            .points()
-            .iter()
-            .min_by(|a, b| a.gap.total_cmp(&b.gap))
-            .unwrap();
+        let deepest = m.points().iter().min_by(|a, b| a.gap.total_cmp(&b.gap)).unwrap();
         // Rim point of the disk top at angle 180 deg in disk frame (x -> -x tilt lifts -x side).
         let rim = x_disk * nalgebra::Point3::new(-0.0725, 0.0, 0.005);
         let top = x_disk * nalgebra::Point3::new(0.0725, 0.0, 0.005);
@@ -655,9 +573,7 @@ mod tests {
 
     #[test]
     fn tray_side_against_wall_gives_a_line() {
-        let wall = Shape::Cuboid {
-            half_extents: Vector3::new(0.5, 0.01, 0.1),
-        };
+        let wall = Shape::Cuboid { half_extents: Vector3::new(0.5, 0.01, 0.1) };
         // Wall face at y = -0.2 facing +y.. tray touching it with 1 mm penetration.
         let x_wall = Isometry3::translation(0.55, -0.21, 0.48);
         let x_tray = Isometry3::translation(0.55, 0.227, 0.48);

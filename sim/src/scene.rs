@@ -34,9 +34,7 @@ use crate::body::MassProperties;
 use crate::error::SimError;
 use crate::geometry::Shape;
 use crate::solver::{ArmVec, NV, SolverParams};
-use crate::world::{
-    ArmConfig, BodyConfig, ContactPair, Geom, Owner, ScheduledWrench, Sim, SimConfig,
-};
+use crate::world::{ArmConfig, BodyConfig, ContactPair, Geom, Owner, ScheduledWrench, Sim, SimConfig};
 
 /// Top level of a scene file.
 #[derive(Debug, Deserialize)]
@@ -221,10 +219,7 @@ impl Sim {
     /// Loads, validates and builds a scene.
     pub fn from_scene_file(path: impl AsRef<Path>) -> Result<Sim, SimError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Self::from_scene_str(&text, base, &path.display().to_string())
     }
@@ -299,13 +294,7 @@ fn static_boxes(
     for c in model.collisions() {
         let x = kin.frame_pose(c.frame) * c.origin.to_isometry();
         match &c.shape {
-            UrdfShape::Box { size } => out.push((
-                c.link.clone(),
-                Shape::Cuboid {
-                    half_extents: size * 0.5,
-                },
-                x,
-            )),
+            UrdfShape::Box { size } => out.push((c.link.clone(), Shape::Cuboid { half_extents: size * 0.5 }, x)),
             other => {
                 return Err(SimError::Urdf {
                     file: file.into(),
@@ -373,20 +362,13 @@ fn link_cylinder(
         });
     }
     Ok((
-        Shape::Cylinder {
-            radius: r,
-            half_height: 0.5 * (zhi - zlo),
-        },
+        Shape::Cylinder { radius: r, half_height: 0.5 * (zhi - zlo) },
         Isometry3::translation(0.0, 0.0, 0.5 * (zhi + zlo)),
     ))
 }
 
 fn positive(file: &str, field: &str, x: f64, fix: &str) -> Result<(), SimError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::invalid(file, field, "a finite number > 0", x, fix))
-    }
+    if x.is_finite() && x > 0.0 { Ok(()) } else { Err(SimError::invalid(file, field, "a finite number > 0", x, fix)) }
 }
 
 fn friction(file: &str, field: &str, x: Option<f64>, needed_by: &str) -> Result<f64, SimError> {
@@ -438,7 +420,8 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
     finite(file, "tray.orientation_wxyz", &t.orientation_wxyz)?;
     finite(file, "tray.velocity", &t.velocity)?;
     finite(file, "tray.angular_velocity", &t.angular_velocity)?;
-    let qn = Quaternion::new(t.orientation_wxyz[0], t.orientation_wxyz[1], t.orientation_wxyz[2], t.orientation_wxyz[3]);
+    let qn =
+        Quaternion::new(t.orientation_wxyz[0], t.orientation_wxyz[1], t.orientation_wxyz[2], t.orientation_wxyz[3]);
     if (qn.norm() - 1.0).abs() > 1e-3 {
         return Err(SimError::invalid(
             file,
@@ -465,11 +448,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
             message: format!("link {tray_link} has no <inertial>; the tray's mass comes from it"),
         })?;
     positive(file, "tray.urdf <inertial> mass", inertial.mass, "fix the tray URDF")?;
-    let mut mass = MassProperties {
-        mass: inertial.mass,
-        p_b_com: inertial.com,
-        inertia_com_b: inertial.inertia_com,
-    };
+    let mut mass = MassProperties { mass: inertial.mass, p_b_com: inertial.com, inertia_com_b: inertial.inertia_com };
     for (i, p) in t.payloads.iter().enumerate() {
         let f = format!("tray.payloads[{i}] ({})", p.name);
         positive(file, &format!("{f}.mass"), p.mass, "payload masses are > 0 kg (mug 0.319, sugar box 0.515)")?;
@@ -478,22 +457,27 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let [ixx, iyy, izz, ixy, ixz, iyz] = p.inertia;
         let inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
         if inertia.symmetric_eigenvalues().min() < -1e-12 {
-            return Err(SimError::invalid(file, format!("{f}.inertia"), "a positive semidefinite inertia", format!("{:?}", p.inertia), "check the signs"));
+            return Err(SimError::invalid(
+                file,
+                format!("{f}.inertia"),
+                "a positive semidefinite inertia",
+                format!("{:?}", p.inertia),
+                "check the signs",
+            ));
         }
-        mass = mass.combine(&MassProperties {
-            mass: p.mass,
-            p_b_com: v3(&p.position),
-            inertia_com_b: inertia,
-        });
+        mass = mass.combine(&MassProperties { mass: p.mass, p_b_com: v3(&p.position), inertia_com_b: inertia });
     }
     if mass.inertia_com_b.symmetric_eigenvalues().min() <= 0.0 {
-        return Err(SimError::invalid(file, "tray.urdf <inertial>", "a positive definite inertia", format!("{:?}", mass.inertia_com_b), "fix the tray URDF"));
+        return Err(SimError::invalid(
+            file,
+            "tray.urdf <inertial>",
+            "a positive definite inertia",
+            format!("{:?}", mass.inertia_com_b),
+            "fix the tray URDF",
+        ));
     }
     let (tray_shape, x_tray_geom) = link_cylinder(file, "tray.urdf", &tray_model, &tray_urdf, &tray_link)?;
-    let x_w_tray = Isometry3::from_parts(
-        Translation3::from(v3(&t.position)),
-        UnitQuaternion::from_quaternion(qn),
-    );
+    let x_w_tray = Isometry3::from_parts(Translation3::from(v3(&t.position)), UnitQuaternion::from_quaternion(qn));
     let bodies = vec![BodyConfig {
         name: "tray".into(),
         mass,
@@ -527,20 +511,13 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         statics.push((geoms.len(), mu));
         geoms.push(Geom::new(
             "floor",
-            Shape::Cuboid {
-                half_extents: Vector3::new(3.0, 3.0, 0.05),
-            },
+            Shape::Cuboid { half_extents: Vector3::new(3.0, 3.0, 0.05) },
             Owner::Static,
             Isometry3::translation(0.0, 0.0, fl.height - 0.05),
         ));
     }
     for &(g, mu) in &statics {
-        pairs.push(ContactPair {
-            name: format!("tray/{}", geoms[g].name),
-            a: tray_geom,
-            b: g,
-            mu,
-        });
+        pairs.push(ContactPair { name: format!("tray/{}", geoms[g].name), a: tray_geom, b: g, mu });
     }
 
     // Robot.
@@ -569,13 +546,13 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let q0 = match (&r.initial.q, &r.initial.ee_position) {
             (Some(q), None) => {
                 finite(file, "robot.initial.q", q)?;
-                for i in 0..NV {
-                    if q[i] < lim.lower[i] || q[i] > lim.upper[i] {
+                for (i, qi) in q.iter().enumerate() {
+                    if *qi < lim.lower[i] || *qi > lim.upper[i] {
                         return Err(SimError::invalid(
                             file,
                             format!("robot.initial.q[{i}]"),
                             format!("a joint position within [{}, {}] rad", lim.lower[i], lim.upper[i]),
-                            q[i],
+                            qi,
                             "move it inside the joint limits",
                         ));
                     }
@@ -613,19 +590,9 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let mut frames = vec![r.ee_frame.clone()];
         let disk_geom = geoms.len();
         geoms.push(Geom::new("ee_disk", disk_shape, Owner::Link(0), x_disk));
-        pairs.push(ContactPair {
-            name: "tray/ee_disk".into(),
-            a: tray_geom,
-            b: disk_geom,
-            mu: mu_ee,
-        });
+        pairs.push(ContactPair { name: "tray/ee_disk".into(), a: tray_geom, b: disk_geom, mu: mu_ee });
         for &g in &robot_statics {
-            pairs.push(ContactPair {
-                name: format!("ee_disk/{}", geoms[g].name),
-                a: disk_geom,
-                b: g,
-                mu: mu_robot,
-            });
+            pairs.push(ContactPair { name: format!("ee_disk/{}", geoms[g].name), a: disk_geom, b: g, mu: mu_robot });
         }
         if r.link_collisions {
             for (li, (link, a, b, rad)) in LINK_CAPSULES.iter().enumerate() {
@@ -639,11 +606,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
                 let gi = geoms.len();
                 geoms.push(Geom::new(
                     &format!("{link}#{li}"),
-                    Shape::Capsule {
-                        a: v3(a),
-                        b: v3(b),
-                        radius: *rad,
-                    },
+                    Shape::Capsule { a: v3(a), b: v3(b), radius: *rad },
                     Owner::Link(fi),
                     Isometry3::identity(),
                 ));
@@ -658,14 +621,15 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
             }
         }
         if (g_model - Vector3::new(0.0, 0.0, -9.81)).norm() > 1e-12 {
-            return Err(SimError::invalid(file, "robot.urdf", "gravity [0, 0, -9.81]", format!("{g_model:?}"), "the model and the tray must share gravity"));
+            return Err(SimError::invalid(
+                file,
+                "robot.urdf",
+                "gravity [0, 0, -9.81]",
+                format!("{g_model:?}"),
+                "the model and the tray must share gravity",
+            ));
         }
-        arm = Some(ArmConfig {
-            model,
-            q0,
-            geom_frames: frames,
-            ee_frame: r.ee_frame.clone(),
-        });
+        arm = Some(ArmConfig { model, q0, geom_frames: frames, ee_frame: r.ee_frame.clone() });
     }
 
     let mut wrenches = Vec::new();
@@ -673,7 +637,13 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let f = format!("perturbations[{i}]");
         finite(file, &format!("{f}.t_start_s"), &[p.t_start_s, p.duration_s])?;
         if p.t_start_s < 0.0 || p.duration_s < 0.0 {
-            return Err(SimError::invalid(file, &f, "t_start_s >= 0 and duration_s >= 0", format!("{} / {}", p.t_start_s, p.duration_s), "use non-negative times"));
+            return Err(SimError::invalid(
+                file,
+                &f,
+                "t_start_s >= 0 and duration_s >= 0",
+                format!("{} / {}", p.t_start_s, p.duration_s),
+                "use non-negative times",
+            ));
         }
         finite(file, &format!("{f}.force"), &p.force)?;
         finite(file, &format!("{f}.torque"), &p.torque)?;

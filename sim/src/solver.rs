@@ -50,13 +50,7 @@ pub struct SolverParams {
 
 impl Default for SolverParams {
     fn default() -> Self {
-        SolverParams {
-            max_iterations: 200,
-            tolerance: 1e-7,
-            erp: 0.2,
-            margin: 0.005,
-            relaxation: 1.0,
-        }
+        SolverParams { max_iterations: 200, tolerance: 1e-7, erp: 0.2, margin: 0.005, relaxation: 1.0 }
     }
 }
 
@@ -119,11 +113,7 @@ pub(crate) struct Constraint {
 
 impl Constraint {
     pub fn empty() -> Constraint {
-        let bb = BodyBlock {
-            body: 0,
-            j: SMatrix::zeros(),
-            minv_jt: SMatrix::zeros(),
-        };
+        let bb = BodyBlock { body: 0, j: SMatrix::zeros(), minv_jt: SMatrix::zeros() };
         Constraint {
             kind: RowKind::Contact,
             mu: 0.0,
@@ -168,11 +158,7 @@ impl Constraint {
 
     #[inline]
     fn velocity(&self, arm_v: &ArmVec, body_v: &[Twist]) -> Vector3<f64> {
-        let mut u = if self.has_arm {
-            self.j_arm * arm_v
-        } else {
-            Vector3::zeros()
-        };
+        let mut u = if self.has_arm { self.j_arm * arm_v } else { Vector3::zeros() };
         for b in &self.bodies[..self.n_bodies] {
             u += b.j * body_v[b.body];
         }

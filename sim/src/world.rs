@@ -8,8 +8,7 @@ use crate::error::SimError;
 use crate::geometry::{Narrowphase, ParryShape, Shape};
 use crate::manifold::{Manifold, contact_manifold};
 use crate::solver::{
-    ArmVec, BodyBlock, Constraint, NV, RowKind, SolveStats, SolveStatus, SolverParams, Twist,
-    solve, tangents,
+    ArmVec, BodyBlock, Constraint, NV, RowKind, SolveStats, SolveStatus, SolverParams, Twist, solve, tangents,
 };
 
 /// Most constraints (contact points and limit rows) in one step; more are dropped and counted.
@@ -39,13 +38,7 @@ pub struct Geom {
 
 impl Geom {
     pub fn new(name: &str, shape: Shape, owner: Owner, x_owner_geom: Isometry3<f64>) -> Geom {
-        Geom {
-            name: name.to_string(),
-            parry: ParryShape::new(&shape),
-            shape,
-            owner,
-            x_owner_geom,
-        }
+        Geom { name: name.to_string(), parry: ParryShape::new(&shape), shape, owner, x_owner_geom }
     }
 }
 
@@ -214,9 +207,11 @@ impl Sim {
                 }
                 let mut frames = Vec::new();
                 for n in &a.geom_frames {
-                    frames.push(a.model.frame(n).map_err(|e| {
-                        SimError::invalid(file, "robot", "frames of the URDF", n, e.to_string())
-                    })?);
+                    frames.push(
+                        a.model
+                            .frame(n)
+                            .map_err(|e| SimError::invalid(file, "robot", "frames of the URDF", n, e.to_string()))?,
+                    );
                 }
                 let ee = a.model.frame(&a.ee_frame).map_err(|e| {
                     SimError::invalid(file, "robot.ee_frame", "a frame of the URDF", &a.ee_frame, e.to_string())
@@ -225,11 +220,8 @@ impl Sim {
             }
             None => None,
         };
-        let bodies: Vec<FreeBody> = cfg
-            .bodies
-            .iter()
-            .map(|b| FreeBody::new(b.mass, &b.x_w_b, &b.v_w, &b.w_w))
-            .collect();
+        let bodies: Vec<FreeBody> =
+            cfg.bodies.iter().map(|b| FreeBody::new(b.mass, &b.x_w_b, &b.v_w, &b.w_w)).collect();
         let nb = bodies.len();
         let pair_reports = cfg
             .pairs
@@ -295,11 +287,7 @@ impl Sim {
                 self.params.margin,
                 &mut self.manifold,
             );
-            if let Some(p) = self
-                .manifold
-                .points()
-                .iter()
-                .min_by(|x, y| x.gap.total_cmp(&y.gap))
+            if let Some(p) = self.manifold.points().iter().min_by(|x, y| x.gap.total_cmp(&y.gap))
                 && p.gap < -TOL
             {
                 return Err(SimError::Interpenetration {
@@ -321,9 +309,7 @@ impl Sim {
             self.geom_poses[i] = match g.owner {
                 Owner::Static => g.x_owner_geom,
                 Owner::Body(k) => self.bodies[k].pose() * g.x_owner_geom,
-                Owner::Link(l) => {
-                    self.arm.as_ref().expect("link geom needs an arm").frame_poses[l] * g.x_owner_geom
-                }
+                Owner::Link(l) => self.arm.as_ref().expect("link geom needs an arm").frame_poses[l] * g.x_owner_geom,
             };
         }
     }
@@ -514,11 +500,7 @@ impl Sim {
     }
 
     fn bias(&self, gap: f64, h: f64) -> f64 {
-        if gap >= 0.0 {
-            -gap / h
-        } else {
-            -self.params.erp * gap / h
-        }
+        if gap >= 0.0 { -gap / h } else { -self.params.erp * gap / h }
     }
 
     fn report(&mut self, h: f64) {

@@ -61,7 +61,8 @@ fn sim_step_allocates_nothing_after_warm_up() {
     run(&mut sim, 800, 200);
     let after = ALLOCS.load(Ordering::SeqCst);
     let palm = sim.pair("tray/ee_disk").unwrap().active_points;
-    let sup: usize = sim.contact_pairs().iter().filter(|p| p.name.starts_with("tray/support")).map(|p| p.active_points).sum();
+    let sup: usize =
+        sim.contact_pairs().iter().filter(|p| p.name.starts_with("tray/support")).map(|p| p.active_points).sum();
     assert!(palm > 0 && sup > 0, "not in contact: palm {palm}, supports {sup}");
     assert_eq!(after - before, 0, "sim step allocated {} times", after - before);
 }

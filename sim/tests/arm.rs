@@ -46,7 +46,12 @@ friction: { tray_ee: 0.5 }
         let qdd_ref = aba(&model, &mut data, &q, &v, &[0.0; 7]).unwrap();
         for i in 0..7 {
             let err = (sim.qdd()[i] - qdd_ref[i]).abs();
-            assert!(err <= 1e-9 * qdd_ref[i].abs().max(1.0), "case {case} joint {i}: {} vs {}", sim.qdd()[i], qdd_ref[i]);
+            assert!(
+                err <= 1e-9 * qdd_ref[i].abs().max(1.0),
+                "case {case} joint {i}: {} vs {}",
+                sim.qdd()[i],
+                qdd_ref[i]
+            );
         }
         // Semi-implicit Euler: q advanced with the new velocity.
         for i in 0..7 {

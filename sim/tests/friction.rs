@@ -7,11 +7,7 @@ use palmflow_sim::{MassProperties, Shape};
 
 fn box_shape() -> (Shape, MassProperties, f64) {
     let size = Vector3::new(0.1, 0.08, 0.05);
-    (
-        Shape::Cuboid { half_extents: size * 0.5 },
-        MassProperties::solid_box(1.0, size),
-        0.025,
-    )
+    (Shape::Cuboid { half_extents: size * 0.5 }, MassProperties::solid_box(1.0, size), 0.025)
 }
 
 fn tray() -> (Shape, MassProperties, f64) {
@@ -46,10 +42,7 @@ fn check_incline(body: (Shape, MassProperties, f64), mu: f64, tan_ratio: f64) {
     } else {
         let a_expect = G * (angle.sin() - mu * angle.cos());
         let a = v.dot(&d) / t_end;
-        assert!(
-            (a - a_expect).abs() <= 0.02 * a_expect,
-            "tan/mu {tan_ratio}: a = {a}, expected {a_expect}"
-        );
+        assert!((a - a_expect).abs() <= 0.02 * a_expect, "tan/mu {tan_ratio}: a = {a}, expected {a_expect}");
         // Slides along the slope, not off it.
         assert!((v - d * v.dot(&d)).norm() < 1e-6 * v.norm());
         let pair = &sim.contact_pairs()[0];
@@ -90,10 +83,7 @@ fn tray_pushed_on_supports_stops_after_v2_over_2mug() {
             }
             let d = (sim.tray_pose().translation.vector - p0).dot(&dir);
             let expect = v0 * v0 / (2.0 * mu * G);
-            assert!(
-                (d - expect).abs() <= 0.03 * expect,
-                "v0 {v0} dir {dir:?}: stopped after {d} m, expected {expect}"
-            );
+            assert!((d - expect).abs() <= 0.03 * expect, "v0 {v0} dir {dir:?}: stopped after {d} m, expected {expect}");
             let t_expect = v0 / (mu * G);
             assert!((sim.time() - t_expect).abs() < 0.03 * t_expect + 0.002);
             // Stays on the supports' top.

@@ -33,12 +33,10 @@ impl Default for FrankaLimits {
 /// Bad limiter parameters.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FrankaIoError {
-    #[error("franka limits: `{field}` must be {expected}, found {found}; use the published Panda values (FrankaLimits::default())")]
-    InvalidLimit {
-        field: &'static str,
-        expected: &'static str,
-        found: String,
-    },
+    #[error(
+        "franka limits: `{field}` must be {expected}, found {found}; use the published Panda values (FrankaLimits::default())"
+    )]
+    InvalidLimit { field: &'static str, expected: &'static str, found: String },
 }
 
 impl FrankaLimits {
@@ -117,11 +115,7 @@ impl Limiter {
         for (t, m) in last.iter_mut().zip(&limits.tau_max) {
             *t = t.clamp(-m, *m);
         }
-        Ok(Limiter {
-            limits,
-            last,
-            counters: LimitCounters::default(),
-        })
+        Ok(Limiter { limits, last, counters: LimitCounters::default() })
     }
 
     /// One cycle: `cmd` is this cycle's command (`None` = none arrived), `v` the joint

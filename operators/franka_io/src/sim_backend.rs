@@ -27,20 +27,12 @@ impl SimFranka {
     /// `tau_initial`: the torque considered applied before the first cycle (for a start at rest,
     /// the gravity torque at the initial configuration, so the rate limit does not drop the arm).
     pub fn new(sim: Sim, limits: FrankaLimits, tau_initial: &[f64; NJ]) -> Result<SimFranka, FrankaIoError> {
-        Ok(SimFranka {
-            sim,
-            limiter: Limiter::new(limits, tau_initial)?,
-        })
+        Ok(SimFranka { sim, limiter: Limiter::new(limits, tau_initial)? })
     }
 
     /// The state before any cycle.
     pub fn state(&self) -> JointState {
-        JointState {
-            time_s: self.sim.time(),
-            q: self.sim.q(),
-            v: self.sim.v(),
-            tau_measured: self.sim.tau_measured(),
-        }
+        JointState { time_s: self.sim.time(), q: self.sim.q(), v: self.sim.v(), tau_measured: self.sim.tau_measured() }
     }
 
     /// One 1 ms cycle: limit `cmd` (None = no command arrived), step the simulator, return the new

@@ -30,10 +30,7 @@ fn torque_rate_is_clamped_to_exactly_1_nm_per_cycle() {
 
 #[test]
 fn torque_limits_87_and_12_nm() {
-    let lim = FrankaLimits {
-        dtau_max: 1e9,
-        ..FrankaLimits::default()
-    };
+    let lim = FrankaLimits { dtau_max: 1e9, ..FrankaLimits::default() };
     let mut l = Limiter::new(lim, &Z).unwrap();
     let (tau, rep) = l.apply(Some(&[100.0, -90.0, 87.0, 10.0, 12.5, -13.0, 11.0]), &Z);
     assert_eq!(tau, [87.0, -87.0, 87.0, 10.0, 12.0, -12.0, 11.0]);
@@ -63,10 +60,7 @@ fn missing_command_repeats_last_and_nan_is_rejected() {
 
 #[test]
 fn velocity_above_limit_is_braked_and_counted() {
-    let lim = FrankaLimits {
-        dtau_max: 1e9,
-        ..FrankaLimits::default()
-    };
+    let lim = FrankaLimits { dtau_max: 1e9, ..FrankaLimits::default() };
     let mut l = Limiter::new(lim, &Z).unwrap();
     let mut v = Z;
     v[0] = 2.175; // at the limit: untouched
@@ -82,10 +76,7 @@ fn velocity_above_limit_is_braked_and_counted() {
 
 #[test]
 fn invalid_limits_are_rejected() {
-    let lim = FrankaLimits {
-        dtau_max: f64::NAN,
-        ..FrankaLimits::default()
-    };
+    let lim = FrankaLimits { dtau_max: f64::NAN, ..FrankaLimits::default() };
     let e = Limiter::new(lim, &Z).unwrap_err();
     assert!(e.to_string().contains("dtau_max"), "{e}");
 }

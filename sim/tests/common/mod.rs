@@ -2,19 +2,14 @@
 #![allow(dead_code)]
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use palmflow_sim::{
-    BodyConfig, ContactPair, Geom, MassProperties, Owner, Shape, Sim, SimConfig, SolverParams,
-};
+use palmflow_sim::{BodyConfig, ContactPair, Geom, MassProperties, Owner, Shape, Sim, SimConfig, SolverParams};
 
 pub const G: f64 = 9.81;
 pub const TRAY_R: f64 = 0.228;
 pub const TRAY_H: f64 = 0.022;
 
 pub fn tray_shape() -> Shape {
-    Shape::Cylinder {
-        radius: TRAY_R,
-        half_height: 0.5 * TRAY_H,
-    }
+    Shape::Cylinder { radius: TRAY_R, half_height: 0.5 * TRAY_H }
 }
 
 /// A 1 kg tray-like body: solid cylinder inertia, COM 5 mm below the frame origin.
@@ -39,21 +34,13 @@ pub fn config(bodies: Vec<BodyConfig>, geoms: Vec<Geom>, pairs: Vec<ContactPair>
 }
 
 pub fn body(name: &str, mass: MassProperties, x: Isometry3<f64>, v: Vector3<f64>) -> BodyConfig {
-    BodyConfig {
-        name: name.to_string(),
-        mass,
-        x_w_b: x,
-        v_w: v,
-        w_w: Vector3::zeros(),
-    }
+    BodyConfig { name: name.to_string(), mass, x_w_b: x, v_w: v, w_w: Vector3::zeros() }
 }
 
 /// The two supports of the paper's scene: boxes 0.4 x 0.02 x 0.048, tops at z = 0.474,
 /// x in [0.6, 1.0], y = +-0.15.
 pub fn supports() -> Vec<Geom> {
-    let s = Shape::Cuboid {
-        half_extents: Vector3::new(0.2, 0.01, 0.024),
-    };
+    let s = Shape::Cuboid { half_extents: Vector3::new(0.2, 0.01, 0.024) };
     vec![
         Geom::new("support_left", s, Owner::Static, Isometry3::translation(0.8, 0.15, 0.45)),
         Geom::new("support_right", s, Owner::Static, Isometry3::translation(0.8, -0.15, 0.45)),
@@ -76,9 +63,7 @@ pub fn tray_on_supports(p: Vector3<f64>, v: Vector3<f64>, mu: f64) -> Sim {
 /// about world y, with friction `mu`.
 pub fn on_incline(shape: Shape, mass: MassProperties, hh: f64, angle: f64, mu: f64) -> Sim {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle);
-    let plane = Shape::Cuboid {
-        half_extents: Vector3::new(2.0, 2.0, 0.05),
-    };
+    let plane = Shape::Cuboid { half_extents: Vector3::new(2.0, 2.0, 0.05) };
     let n = rot * Vector3::z();
     let x_plane = Isometry3::from_parts(Translation3::from(-n * 0.05), rot);
     let x_body = Isometry3::from_parts(Translation3::from(n * hh), rot);
