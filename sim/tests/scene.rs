@@ -139,3 +139,19 @@ fn payloads_add_mass_and_move_the_com() {
     let com_x = 0.319 * 0.1 / 2.319;
     assert!((m.p_b_com.x - com_x).abs() < 1e-12);
 }
+
+#[test]
+fn scheduled_perturbation_pushes_the_tray_by_its_impulse() {
+    // 5 N along x for 0.1 s on the tray resting on the supports (mu 0.18): while pushed it
+    // slides with a = F/m - mu g, so v(0.1 s) = 0.1 (5 - 0.18 * 9.81).
+    let text = format!("{GOOD}perturbations: [{{ t_start_s: 0.05, duration_s: 0.1, force: [5.0, 0.0, 0.0] }}]\n");
+    let mut sim = Sim::from_scene_str(&text, &scenes(), "test.yaml").unwrap();
+    let mut v_max = 0.0f64;
+    for _ in 0..150 {
+        sim.step(&[0.0; 7]);
+        v_max = v_max.max(sim.tray_twist().0.x);
+    }
+    let expect = 0.1 * (5.0 - 0.18 * 9.81);
+    assert!((v_max - expect).abs() < 0.01 * expect, "v {v_max}, expected {expect}");
+    assert!(sim.tray_twist().0.y.abs() < 1e-9);
+}
