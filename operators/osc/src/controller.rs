@@ -10,7 +10,7 @@ use crate::dense::DenseSolver;
 use crate::error::OscError;
 use crate::params::{OscParams, SolverKind};
 use crate::qp::{BoundState, NV, OscQp, QpSolution, QpStatus, Vector7};
-use crate::trajectory::{EeSample, EeTrajectory, TrajectoryError};
+use palmflow_trajectory::{EeSample, EeTrajectory, TrajectoryError};
 
 /// Measured arm state.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]

@@ -1,6 +1,6 @@
 //! Bad-input errors of the OSC: parameters, the model it is given, trajectories it receives.
 
-use crate::trajectory::TrajectoryError;
+use palmflow_trajectory::TrajectoryError;
 
 /// Errors of [`crate::Osc::new`] and [`crate::OscParams::validate`]. (A rejected trajectory is
 /// a [`TrajectoryError`]; solver outcomes are [`crate::QpStatus`] / [`crate::OscStatus`].)

@@ -52,12 +52,12 @@ pub mod dense;
 pub mod error;
 pub mod params;
 pub mod qp;
-pub mod trajectory;
 
 pub use clarabel_backend::{ClarabelAccuracy, ClarabelSolver};
 pub use controller::{JointState, Osc, OscDiagnostics, OscOutput, OscStatus, ReferenceMode};
 pub use dense::DenseSolver;
 pub use error::OscError;
+/// The EE reference type is the trajectory operator's ([`palmflow_trajectory`]).
+pub use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};
 pub use params::{ForceObjective, JointObjective, OscParams, SolverKind, TaskGains};
 pub use qp::{BoundState, Matrix3x7, Matrix7, NF, NV, OscQp, QpSolution, QpStatus, Vector7};
-pub use trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};

@@ -36,7 +36,7 @@ fn invalid_trajectories_are_rejected_counted_and_the_last_valid_one_kept() {
         (nan, TrajectoryError::NonFinite { knot: 1, field: "p" }),
         (disordered, TrajectoryError::NonMonotonicTime { knot: 1, t_s: -1.0, t_prev_s: 0.0 }),
         (empty, TrajectoryError::KnotCount { found: 0, max: EE_TRAJECTORY_MAX_KNOTS }),
-        (too_long, TrajectoryError::KnotCount { found: 33, max: EE_TRAJECTORY_MAX_KNOTS }),
+        (too_long, TrajectoryError::KnotCount { found: EE_TRAJECTORY_MAX_KNOTS + 1, max: EE_TRAJECTORY_MAX_KNOTS }),
     ];
     for (i, (tr, why)) in bad.iter().enumerate() {
         let t = (i + 1) as f64 * DT_S;
@@ -119,10 +119,7 @@ fn before_any_command_the_fallback_is_gravity_compensation() {
 fn torque_limits_bind_and_are_respected_every_cycle() {
     // Tight limits and a 20 cm step: the QP runs into its bounds, yet never exceeds them, and
     // the arm still gets there.
-    let params = OscParams {
-        torque_limit_nm: [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0],
-        ..OscParams::default()
-    };
+    let params = OscParams { torque_limit_nm: [60.0, 60.0, 40.0, 40.0, 6.0, 6.0, 4.0], ..OscParams::default() };
     let limits = params.torque_limit_nm;
     let mut osc = Osc::new(panda_with_disk(), params).unwrap();
     let mut plant = AbaPlant::new(Q_INIT);

@@ -7,6 +7,8 @@
 //! fed C3 a tray velocity of zero; this estimates it.)
 
 mod ee;
+#[cfg(feature = "operator")]
+pub mod operator;
 mod tray_filter;
 
 pub use ee::{EeKinematics, EeState};

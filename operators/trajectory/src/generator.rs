@@ -1,6 +1,6 @@
 //! From C3 plans to a continuous EE command: solve-time shift, jump-free switching, expiry hold.
 
-use crate::hermite::{EeSample, EeTrajectory, MAX_KNOTS};
+use crate::hermite::{EE_TRAJECTORY_MAX_KNOTS as MAX_KNOTS, EeSample, EeTrajectory};
 
 /// Parameters of the [`TrajectoryGenerator`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -148,22 +148,23 @@ impl TrajectoryGenerator {
         self.filtered_solve_s = Some(tau);
         let shift = if self.params.shift_by_solve_time { tau } else { 0.0 };
 
-        let current = self.has_command().then(|| self.traj.sample(t_now_s));
+        let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
         if let Some(c) = current {
-            self.traj.push(t_now_s, c.p.into(), c.v.into(), c.f.into());
+            let _ = self.traj.push(t_now_s, c.p.into(), c.v.into(), c.f.into()); // empty: cannot fail
         }
         for (i, (x, u)) in plan.x.iter().zip(plan.u).enumerate() {
             let t = plan.t_state_s + shift + i as f64 * plan.dt_s;
             if t <= t_now_s + MIN_KNOT_GAP_S {
                 continue;
             }
-            self.traj.push(t, [x[0], x[1], x[2]], [x[10], x[11], x[12]], *u);
+            // check_plan bounds the knot count, so the trajectory cannot overflow.
+            let _ = self.traj.push(t, [x[0], x[1], x[2]], [x[10], x[11], x[12]], *u);
         }
         if self.traj.n == 0 {
             // No command yet and every knot is already in the past: start at the plan's last knot.
             let (x, u) = (plan.x[plan.x.len() - 1], plan.u[plan.u.len() - 1]);
-            self.traj.push(t_now_s, [x[0], x[1], x[2]], [0.0; 3], u);
+            let _ = self.traj.push(t_now_s, [x[0], x[1], x[2]], [0.0; 3], u);
         }
         self.plan_state_time_s = plan.t_state_s;
         self.mode = TrajectoryMode::Tracking;
@@ -180,7 +181,7 @@ impl TrajectoryGenerator {
                 self.has_hold = true;
             }
             TrajectoryMode::Tracking if t_now_s - self.plan_state_time_s > self.params.max_plan_age_s => {
-                let p = self.traj.sample(t_now_s).p;
+                let p = self.traj.evaluate(t_now_s).p;
                 self.traj = EeTrajectory::hold(t_now_s, p.into());
                 self.mode = TrajectoryMode::Expired;
             }
@@ -191,7 +192,7 @@ impl TrajectoryGenerator {
 
     /// The command at `t_now_s` (call after [`update`](Self::update)).
     pub fn sample(&self, t_now_s: f64) -> EeSample {
-        self.traj.sample(t_now_s)
+        self.traj.evaluate(t_now_s)
     }
 
     fn has_command(&self) -> bool {

@@ -1,158 +1,233 @@
-//! Piecewise cubic Hermite EE trajectory with a first-order-hold force.
+//! The EE reference the OSC tracks: a short, fixed-capacity sequence of knots `(t, p, v, f)` of
+//! EE position, velocity and force, as the trajectory operator produces them.
+//!
+//! Between two knots the position is the cubic Hermite curve matching position and velocity at
+//! both ends; velocity and acceleration are its exact derivatives; the force is linear. Before
+//! the first knot the first position and force are held with zero velocity and acceleration.
+//! After the last knot the trajectory has *expired*: the OSC then holds the EE pose it latched
+//! when entering hold, with zero force (see [`crate::Osc::tick`]).
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
-/// Most knots an [`EeTrajectory`] holds (one more than the longest C3 horizon we run, N = 20,
-/// plus the switch knot).
-pub const MAX_KNOTS: usize = 32;
+/// Capacity of an [`EeTrajectory`] (knots): a C3 horizon of up to 15 knots plus the switch knot;
+/// the same bound as the `palmflow/EeTrajectory/1` message.
+pub const EE_TRAJECTORY_MAX_KNOTS: usize = 16;
 
-/// Bad trajectory data: rejected before it can reach the controller.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a trajectory was rejected. `Copy` so that recording it never allocates.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, Serialize)]
 pub enum TrajectoryError {
-    #[error("trajectory has {found} knots; expected 1..={max}")]
-    KnotCount { found: usize, max: usize },
+    /// Wrong number of knots.
     #[error(
-        "trajectory knot {index}: {field} is not finite; every time, position, velocity and force must be a finite number"
+        "EE trajectory has {found} knots, expected 1..={max}; send at least one knot and split \
+         longer plans"
     )]
-    NotFinite { index: usize, field: &'static str },
-    #[error("trajectory knot times must increase strictly: t[{index}] = {t_next} s follows {t_prev} s")]
-    NotMonotonic { index: usize, t_prev: f64, t_next: f64 },
+    KnotCount {
+        /// Knots found.
+        found: usize,
+        /// Capacity.
+        max: usize,
+    },
+    /// Column lengths of a column-wise trajectory disagree.
+    #[error("EE trajectory column `{field}` has {found} entries, expected {expected} (3 per time)")]
+    Dimension {
+        /// The column.
+        field: &'static str,
+        /// Its expected length.
+        expected: usize,
+        /// Its length.
+        found: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("EE trajectory knot {knot}: `{field}` is not finite; expected finite SI values")]
+    NonFinite {
+        /// Knot index.
+        knot: usize,
+        /// The field.
+        field: &'static str,
+    },
+    /// Knot times do not strictly increase.
+    #[error(
+        "EE trajectory knot {knot}: time {t_s} s does not follow {t_prev_s} s; times must \
+         strictly increase"
+    )]
+    NonMonotonicTime {
+        /// Knot index.
+        knot: usize,
+        /// Its time.
+        t_s: f64,
+        /// The previous knot's time.
+        t_prev_s: f64,
+    },
 }
 
-/// Position, velocity, acceleration and force command at one instant (world frame, SI).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EeSample {
-    /// EE position, m.
-    pub p: Vector3<f64>,
-    /// EE velocity, m/s.
-    pub v: Vector3<f64>,
-    /// EE acceleration feed-forward, m/s^2.
-    pub a: Vector3<f64>,
-    /// Force the arm should apply through the EE (the OSC's `lambda_des`), N.
-    pub f: Vector3<f64>,
-}
-
-/// Knots `(t_s, p, v, f)`; `n` of the `MAX_KNOTS` slots are used.
-///
-/// Between knots the position is the cubic Hermite curve matching `p` and `v` at both ends and
-/// the force is linear. Before the first knot the first position is held (zero velocity); after
-/// the last knot the last position and force are held, with zero velocity and acceleration.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An EE reference trajectory of up to [`EE_TRAJECTORY_MAX_KNOTS`] knots, stored inline (fixed
+/// size: copying it never allocates). Fields are public so that any producer (a message decoder,
+/// the trajectory operator) can fill it; the OSC validates it ([`EeTrajectory::validate`])
+/// before use. All vectors in world coordinates, SI units.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EeTrajectory {
+    /// Number of valid knots (1..=[`EE_TRAJECTORY_MAX_KNOTS`]); the slots after it are ignored.
     pub n: usize,
-    /// Knot times, s, strictly increasing.
-    pub t_s: [f64; MAX_KNOTS],
-    /// Knot positions, m.
-    pub p: [[f64; 3]; MAX_KNOTS],
-    /// Knot velocities, m/s.
-    pub v: [[f64; 3]; MAX_KNOTS],
-    /// Knot forces, N.
-    pub f: [[f64; 3]; MAX_KNOTS],
+    /// Knot times, s, strictly increasing (the clock of the OSC tick's `t_s`).
+    pub t_s: [f64; EE_TRAJECTORY_MAX_KNOTS],
+    /// EE positions `p_w_ee` (origin of the EE frame), m.
+    pub p: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
+    /// EE velocities, m/s.
+    pub v: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
+    /// Force the EE exerts on the environment (C3's `u_lcs`, the OSC's `lambda_des`; e.g.
+    /// `[0, 0, m g]` to carry a mass m), N.
+    pub f: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
 }
 
 impl Default for EeTrajectory {
+    /// The empty (invalid) trajectory; fill it with [`EeTrajectory::push`].
     fn default() -> Self {
-        Self::hold(0.0, [0.0; 3])
+        Self {
+            n: 0,
+            t_s: [0.0; EE_TRAJECTORY_MAX_KNOTS],
+            p: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
+            v: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
+            f: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
+        }
     }
+}
+
+/// The EE reference evaluated at one time: `p(t)`, its derivatives and the force.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct EeSample {
+    /// Desired position, m.
+    pub p: Vector3<f64>,
+    /// Desired velocity, m/s.
+    pub v: Vector3<f64>,
+    /// Desired acceleration (feed-forward), m/s^2.
+    pub a: Vector3<f64>,
+    /// Desired EE force on the environment, N.
+    pub f: Vector3<f64>,
 }
 
 impl EeTrajectory {
     /// A single knot: hold `p` from `t_s` on, zero velocity and zero force.
     pub fn hold(t_s: f64, p: [f64; 3]) -> Self {
-        let mut tr = Self {
-            n: 1,
-            t_s: [0.0; MAX_KNOTS],
-            p: [[0.0; 3]; MAX_KNOTS],
-            v: [[0.0; 3]; MAX_KNOTS],
-            f: [[0.0; 3]; MAX_KNOTS],
-        };
+        let mut tr = Self::default();
         tr.t_s[0] = t_s;
         tr.p[0] = p;
+        tr.n = 1;
         tr
     }
 
-    /// Removes all knots (the next [`push`](Self::push) starts a new curve).
+    /// Removes all knots (the next [`EeTrajectory::push`] starts a new curve).
     pub fn clear(&mut self) {
         self.n = 0;
     }
 
-    /// Appends a knot; returns `false` (and changes nothing) when the trajectory is full.
-    pub fn push(&mut self, t_s: f64, p: [f64; 3], v: [f64; 3], f: [f64; 3]) -> bool {
-        if self.n == MAX_KNOTS {
-            return false;
-        }
+    /// Appends a knot (no check; see [`EeTrajectory::validate`]). Returns
+    /// [`TrajectoryError::KnotCount`] when full.
+    pub fn push(&mut self, t_s: f64, p: [f64; 3], v: [f64; 3], f: [f64; 3]) -> Result<(), TrajectoryError> {
         let i = self.n;
+        if i >= EE_TRAJECTORY_MAX_KNOTS {
+            return Err(TrajectoryError::KnotCount { found: i + 1, max: EE_TRAJECTORY_MAX_KNOTS });
+        }
         self.t_s[i] = t_s;
         self.p[i] = p;
         self.v[i] = v;
         self.f[i] = f;
         self.n += 1;
-        true
+        Ok(())
     }
 
-    /// Time of the last knot, s.
-    pub fn end_time(&self) -> f64 {
-        self.t_s[self.n.max(1) - 1]
+    /// A validated trajectory from columns (a message's layout): times `t_s` (n) and `p`, `v`,
+    /// `f` flattened knot by knot, 3 n each.
+    pub fn from_columns(t_s: &[f64], p: &[f64], v: &[f64], f: &[f64]) -> Result<Self, TrajectoryError> {
+        let n = t_s.len();
+        if n == 0 || n > EE_TRAJECTORY_MAX_KNOTS {
+            return Err(TrajectoryError::KnotCount { found: n, max: EE_TRAJECTORY_MAX_KNOTS });
+        }
+        for (field, col) in [("p", p), ("v", v), ("f", f)] {
+            if col.len() != 3 * n {
+                return Err(TrajectoryError::Dimension { field, expected: 3 * n, found: col.len() });
+            }
+        }
+        let mut tr = Self::default();
+        let xyz = |c: &[f64], i: usize| [c[3 * i], c[3 * i + 1], c[3 * i + 2]];
+        for i in 0..n {
+            tr.push(t_s[i], xyz(p, i), xyz(v, i), xyz(f, i))?;
+        }
+        tr.validate()?;
+        Ok(tr)
+    }
+
+    /// A trajectory holding position `p` with force `f` over `[t0_s, t1_s]`.
+    pub fn constant(p: [f64; 3], f: [f64; 3], t0_s: f64, t1_s: f64) -> Result<Self, TrajectoryError> {
+        let mut tr = Self::default();
+        tr.push(t0_s, p, [0.0; 3], f)?;
+        tr.push(t1_s, p, [0.0; 3], f)?;
+        tr.validate()?;
+        Ok(tr)
     }
 
     /// Checks the knot count, finiteness and strictly increasing times.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        if self.n == 0 || self.n > MAX_KNOTS {
-            return Err(TrajectoryError::KnotCount { found: self.n, max: MAX_KNOTS });
+        if self.n == 0 || self.n > EE_TRAJECTORY_MAX_KNOTS {
+            return Err(TrajectoryError::KnotCount { found: self.n, max: EE_TRAJECTORY_MAX_KNOTS });
         }
+        let finite = |a: &[f64; 3]| a.iter().all(|x| x.is_finite());
         for i in 0..self.n {
-            let finite = |a: &[f64; 3]| a.iter().all(|x| x.is_finite());
-            if !self.t_s[i].is_finite() {
-                return Err(TrajectoryError::NotFinite { index: i, field: "t_s" });
-            }
-            if !finite(&self.p[i]) {
-                return Err(TrajectoryError::NotFinite { index: i, field: "p" });
-            }
-            if !finite(&self.v[i]) {
-                return Err(TrajectoryError::NotFinite { index: i, field: "v" });
-            }
-            if !finite(&self.f[i]) {
-                return Err(TrajectoryError::NotFinite { index: i, field: "f" });
+            let bad = if !self.t_s[i].is_finite() {
+                Some("t_s")
+            } else if !finite(&self.p[i]) {
+                Some("p")
+            } else if !finite(&self.v[i]) {
+                Some("v")
+            } else if !finite(&self.f[i]) {
+                Some("f")
+            } else {
+                None
+            };
+            if let Some(field) = bad {
+                return Err(TrajectoryError::NonFinite { knot: i, field });
             }
             if i > 0 && self.t_s[i] <= self.t_s[i - 1] {
-                return Err(TrajectoryError::NotMonotonic { index: i, t_prev: self.t_s[i - 1], t_next: self.t_s[i] });
+                return Err(TrajectoryError::NonMonotonicTime { knot: i, t_s: self.t_s[i], t_prev_s: self.t_s[i - 1] });
             }
         }
         Ok(())
     }
 
-    /// Evaluates the trajectory at `t_s`. The trajectory must be valid (see [`validate`](Self::validate)).
-    pub fn sample(&self, t_s: f64) -> EeSample {
-        debug_assert!(self.n >= 1 && self.n <= MAX_KNOTS);
+    /// Time of the last knot, s: the trajectory has expired after it.
+    pub fn end_s(&self) -> f64 {
+        if self.n == 0 { f64::NEG_INFINITY } else { self.t_s[self.n.min(EE_TRAJECTORY_MAX_KNOTS) - 1] }
+    }
+
+    /// The reference at `t_s`. Requires a valid trajectory. Outside the knots the end positions
+    /// and forces are held with zero velocity and acceleration.
+    pub fn evaluate(&self, t_s: f64) -> EeSample {
+        debug_assert!(self.validate().is_ok(), "evaluate on an invalid trajectory");
         let n = self.n;
         let v3 = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
-        let zero = Vector3::zeros();
+        let still = |i: usize| EeSample { p: v3(&self.p[i]), f: v3(&self.f[i]), ..EeSample::default() };
         if n == 1 || t_s < self.t_s[0] {
-            return EeSample { p: v3(&self.p[0]), v: zero, a: zero, f: v3(&self.f[0]) };
+            return still(0);
         }
         if t_s >= self.t_s[n - 1] {
-            return EeSample { p: v3(&self.p[n - 1]), v: zero, a: zero, f: v3(&self.f[n - 1]) };
+            return still(n - 1);
         }
-        // Segment k with t[k] <= t < t[k+1] (n is small: a linear scan is fastest).
-        let mut k = 0;
-        while self.t_s[k + 1] <= t_s {
-            k += 1;
-        }
+        // Segment k with t[k] <= t < t[k+1].
+        let k = self.t_s[..n].partition_point(|&t| t <= t_s) - 1;
         let h = self.t_s[k + 1] - self.t_s[k];
         let s = (t_s - self.t_s[k]) / h;
         let (p0, p1) = (v3(&self.p[k]), v3(&self.p[k + 1]));
         let (m0, m1) = (v3(&self.v[k]) * h, v3(&self.v[k + 1]) * h);
         let (s2, s3) = (s * s, s * s * s);
-        let p =
-            p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + m0 * (s3 - 2.0 * s2 + s) + p1 * (-2.0 * s3 + 3.0 * s2) + m1 * (s3 - s2);
-        let v = (p0 * (6.0 * s2 - 6.0 * s)
-            + m0 * (3.0 * s2 - 4.0 * s + 1.0)
-            + p1 * (-6.0 * s2 + 6.0 * s)
-            + m1 * (3.0 * s2 - 2.0 * s))
-            / h;
-        let a = (p0 * (12.0 * s - 6.0) + m0 * (6.0 * s - 4.0) + p1 * (6.0 - 12.0 * s) + m1 * (6.0 * s - 2.0)) / (h * h);
-        let f = v3(&self.f[k]) * (1.0 - s) + v3(&self.f[k + 1]) * s;
-        EeSample { p, v, a, f }
+        // Cubic Hermite in the form p0 + (p1 - p0) b_p + m0 b_m0 + m1 b_m1 (exact for constant
+        // data), and its first two derivatives in s.
+        let d = p1 - p0;
+        let b = [-2.0 * s3 + 3.0 * s2, s3 - 2.0 * s2 + s, s3 - s2];
+        let db = [-6.0 * s2 + 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s];
+        let ddb = [6.0 - 12.0 * s, 6.0 * s - 4.0, 6.0 * s - 2.0];
+        let comb = |w: &[f64; 3]| d * w[0] + m0 * w[1] + m1 * w[2];
+        let (f0, f1) = (v3(&self.f[k]), v3(&self.f[k + 1]));
+        EeSample { p: p0 + comb(&b), v: comb(&db) / h, a: comb(&ddb) / (h * h), f: f0 + (f1 - f0) * s }
     }
 }
 
@@ -160,85 +235,65 @@ impl EeTrajectory {
 mod tests {
     use super::*;
 
-    type Knot = (f64, [f64; 3], [f64; 3], [f64; 3]);
-
-    fn traj(knots: &[Knot]) -> EeTrajectory {
-        let mut t = EeTrajectory::hold(0.0, [0.0; 3]);
-        t.clear();
-        for &(ts, p, v, f) in knots {
-            assert!(t.push(ts, p, v, f));
-        }
-        t
-    }
-
+    /// A cubic is reproduced exactly by the Hermite interpolant of its own knot values and
+    /// velocities (closed-form oracle), acceleration included.
     #[test]
-    fn hermite_reproduces_a_cubic_exactly() {
-        // p(t) = 1 + 2t - t^2 + 0.5 t^3 on x; a cubic is represented exactly by Hermite knots.
-        let p = |t: f64| 1.0 + 2.0 * t - t * t + 0.5 * t * t * t;
-        let v = |t: f64| 2.0 - 2.0 * t + 1.5 * t * t;
-        let a = |t: f64| -2.0 + 3.0 * t;
-        let knots: Vec<_> =
-            [0.0, 0.1, 0.25, 0.4].iter().map(|&t| (t, [p(t), 0.0, 0.0], [v(t), 0.0, 0.0], [t, 0.0, 0.0])).collect();
-        let tr = traj(&knots);
+    fn hermite_reproduces_a_cubic() {
+        let c = [0.3, -1.2, 0.7, 2.0];
+        let p = |t: f64| c[0] + c[1] * t + c[2] * t * t + c[3] * t * t * t;
+        let v = |t: f64| c[1] + 2.0 * c[2] * t + 3.0 * c[3] * t * t;
+        let a = |t: f64| 2.0 * c[2] + 6.0 * c[3] * t;
+        let mut tr = EeTrajectory::default();
+        for t in [0.1, 0.35, 0.4, 0.9] {
+            tr.push(t, [p(t), -p(t), 2.0 * p(t)], [v(t), -v(t), 2.0 * v(t)], [t, 0.0, 10.0]).unwrap();
+        }
         tr.validate().unwrap();
-        for i in 0..=40 {
-            let t = 0.01 * i as f64;
-            let s = tr.sample(t);
-            assert!((s.p.x - p(t)).abs() < 1e-12, "p at {t}");
-            if t > 0.0 && t < 0.4 {
-                assert!((s.v.x - v(t)).abs() < 1e-10, "v at {t}");
-                assert!((s.a.x - a(t)).abs() < 1e-8, "a at {t}");
-                assert!((s.f.x - t).abs() < 1e-12, "force is the linear interpolation");
-            }
+        for i in 0..100 {
+            let t = 0.1 + 0.8 * (i as f64 + 0.5) / 100.0;
+            let r = tr.evaluate(t);
+            assert!((r.p.x - p(t)).abs() < 1e-12 && (r.p.z - 2.0 * p(t)).abs() < 1e-12, "t {t}");
+            assert!((r.v.x - v(t)).abs() < 1e-10 && (r.v.y + v(t)).abs() < 1e-10, "t {t}");
+            assert!((r.a.x - a(t)).abs() < 1e-8, "t {t}: {} vs {}", r.a.x, a(t));
+            assert!((r.f.x - t).abs() < 1e-12 && r.f.z == 10.0);
         }
+        // At a knot time the curve's own derivatives are used (a window starting now).
+        let at_knot = tr.evaluate(0.35);
+        assert!((at_knot.v.x - v(0.35)).abs() < 1e-10 && (at_knot.a.x - a(0.35)).abs() < 1e-8);
+        let at_start = tr.evaluate(0.1);
+        assert!((at_start.v.x - v(0.1)).abs() < 1e-10 && (at_start.a.x - a(0.1)).abs() < 1e-8);
+        // Held still outside.
+        let before = tr.evaluate(0.0);
+        assert_eq!((before.p.x, before.v, before.a), (p(0.1), Vector3::zeros(), Vector3::zeros()));
+        assert_eq!(tr.evaluate(2.0).p.x, p(0.9));
+        assert_eq!(tr.end_s(), 0.9);
     }
 
     #[test]
-    fn velocity_and_acceleration_are_derivatives_of_position() {
-        let tr = traj(&[
-            (0.0, [0.5, 0.0, 0.45], [0.0, 0.0, 0.0], [0.0; 3]),
-            (0.075, [0.48, 0.01, 0.46], [-0.4, 0.1, 0.2], [0.0; 3]),
-            (0.15, [0.46, 0.0, 0.47], [-0.2, -0.1, 0.0], [0.0; 3]),
-        ]);
-        let h = 1e-6;
-        for i in 1..30 {
-            let t = 0.005 * i as f64 + 0.0013; // off the knots, where the acceleration jumps
-            let (sm, s0, sp) = (tr.sample(t - h), tr.sample(t), tr.sample(t + h));
-            assert!(((sp.p - sm.p) / (2.0 * h) - s0.v).norm() < 1e-6);
-            assert!(((sp.v - sm.v) / (2.0 * h) - s0.a).norm() < 1e-4);
-        }
-        // Position and velocity are continuous across the interior knot.
-        let (a, b) = (tr.sample(0.075 - 1e-9), tr.sample(0.075 + 1e-9));
-        assert!((a.p - b.p).norm() < 1e-8 && (a.v - b.v).norm() < 1e-6);
-    }
-
-    #[test]
-    fn outside_the_knots_the_ends_are_held_still() {
-        let tr = traj(&[
-            (1.0, [1.0, 2.0, 3.0], [1.0, 0.0, 0.0], [0.0, 0.0, 5.0]),
-            (2.0, [2.0, 2.0, 3.0], [1.0, 0.0, 0.0], [0.0, 0.0, 7.0]),
-        ]);
-        let before = tr.sample(0.5);
-        assert_eq!(before.p, Vector3::new(1.0, 2.0, 3.0));
-        assert_eq!(before.v, Vector3::zeros());
-        let after = tr.sample(3.0);
-        assert_eq!(after.p, Vector3::new(2.0, 2.0, 3.0));
-        assert_eq!(after.v, Vector3::zeros());
-        assert_eq!(after.f, Vector3::new(0.0, 0.0, 7.0));
-    }
-
-    #[test]
-    fn validation_rejects_nan_disorder_and_empty() {
-        let mut tr = traj(&[(0.0, [0.0; 3], [0.0; 3], [0.0; 3]), (0.1, [0.0; 3], [0.0; 3], [0.0; 3])]);
+    fn bad_trajectories_are_rejected_with_the_reason() {
+        let mut tr = EeTrajectory::default();
+        assert_eq!(tr.validate(), Err(TrajectoryError::KnotCount { found: 0, max: EE_TRAJECTORY_MAX_KNOTS }));
+        tr.push(0.0, [0.0; 3], [0.0; 3], [0.0; 3]).unwrap();
+        tr.push(1.0, [0.0; 3], [0.0; 3], [0.0; 3]).unwrap();
+        tr.push(1.0, [0.0; 3], [0.0; 3], [0.0; 3]).unwrap();
+        assert_eq!(tr.validate(), Err(TrajectoryError::NonMonotonicTime { knot: 2, t_s: 1.0, t_prev_s: 1.0 }));
+        tr.t_s[2] = 2.0;
         tr.validate().unwrap();
-        tr.p[1][2] = f64::NAN;
-        assert_eq!(tr.validate(), Err(TrajectoryError::NotFinite { index: 1, field: "p" }));
-        tr.p[1][2] = 0.0;
-        tr.t_s[1] = 0.0;
-        assert!(matches!(tr.validate(), Err(TrajectoryError::NotMonotonic { index: 1, .. })));
-        tr.n = 0;
-        assert!(matches!(tr.validate(), Err(TrajectoryError::KnotCount { found: 0, .. })));
-        tr.n = MAX_KNOTS + 1;
+        tr.f[1][1] = f64::NAN;
+        assert_eq!(tr.validate(), Err(TrajectoryError::NonFinite { knot: 1, field: "f" }));
+        tr.f[1][1] = 0.0;
+        tr.n = EE_TRAJECTORY_MAX_KNOTS + 3;
         assert!(matches!(tr.validate(), Err(TrajectoryError::KnotCount { .. })));
+        let mut full = EeTrajectory::default();
+        for i in 0..EE_TRAJECTORY_MAX_KNOTS {
+            full.push(i as f64, [0.0; 3], [0.0; 3], [0.0; 3]).unwrap();
+        }
+        assert!(full.push(99.0, [0.0; 3], [0.0; 3], [0.0; 3]).is_err());
+        assert_eq!(
+            EeTrajectory::from_columns(&[0.0, 1.0], &[0.0; 6], &[0.0; 5], &[0.0; 6]),
+            Err(TrajectoryError::Dimension { field: "v", expected: 6, found: 5 })
+        );
+        let ok =
+            EeTrajectory::from_columns(&[0.0, 1.0], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], &[0.0; 6], &[0.0; 6]).unwrap();
+        assert_eq!(ok.p[1], [4.0, 5.0, 6.0]);
     }
 }

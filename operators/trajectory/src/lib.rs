@@ -17,6 +17,8 @@
 
 mod generator;
 mod hermite;
+#[cfg(feature = "operator")]
+pub mod operator;
 
 pub use generator::{PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
-pub use hermite::{EeSample, EeTrajectory, MAX_KNOTS, TrajectoryError};
+pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};

@@ -1,0 +1,92 @@
+//! The `state_estimation` operator (control loop): joint state and tray poses in, LCS state out.
+
+use crate::{EeKinematics, TrayFilter, TrayFilterParams, lcs_state};
+use palmflow_messages::{JointState, LcsState, TrayPose};
+use palmflow_model::Model;
+use palmflow_runtime::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the `state_estimation` operator.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StateEstimationParams {
+    /// Robot URDF with the EE disk, relative to the working directory. Default `models/panda_with_disk.urdf`.
+    pub urdf: String,
+    /// EE frame in that URDF. Default `ee_disk`.
+    pub ee_frame: String,
+    /// Tray filter settings.
+    pub tray_filter: TrayFilterParams,
+}
+
+impl Default for StateEstimationParams {
+    fn default() -> Self {
+        Self { urdf: "models/panda_with_disk.urdf".into(), ee_frame: "ee_disk".into(), tray_filter: TrayFilterParams::default() }
+    }
+}
+
+impl Params for StateEstimationParams {
+    fn validate(&self, check: &mut ParamCheck) {
+        if let Err(e) = self.tray_filter.validate() {
+            check.require(false, &format!("tray_filter.{}", e.field), "must be a positive finite number", e.value);
+        }
+    }
+}
+
+/// Ports: `joint_state` (JointState) and `tray_pose` (TrayPose, capture-time stamped) in;
+/// `lcs_state` (LcsState) out, once the first tray pose has been fused.
+pub struct StateEstimationOp {
+    ee: EeKinematics,
+    filter: TrayFilter,
+    joint_state: Input<JointState>,
+    tray_pose: Input<TrayPose>,
+    out: Output<LcsState>,
+    seq: u64,
+}
+
+impl Operator for StateEstimationOp {
+    type Params = StateEstimationParams;
+    const INPUTS: &'static [PortDecl] = &[input::<JointState>("joint_state"), input::<TrayPose>("tray_pose")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<LcsState>("lcs_state")];
+
+    fn new(p: StateEstimationParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+        let setup_err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
+        let model = Model::from_urdf_file(p.urdf.as_ref())
+            .map_err(|e| setup_err(format!("params.urdf `{}`: {e} (paths are relative to the working directory)", p.urdf)))?;
+        let ee = EeKinematics::new(model, &p.ee_frame).map_err(|e| setup_err(format!("params.ee_frame: {e}")))?;
+        let filter = TrayFilter::new(p.tray_filter).map_err(|e| setup_err(e.to_string()))?;
+        Ok(Self {
+            ee,
+            filter,
+            joint_state: setup.input("joint_state")?,
+            tray_pose: setup.input("tray_pose")?,
+            out: setup.output("lcs_state")?,
+            seq: 0,
+        })
+    }
+
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let now_ns = io.now_ns();
+        if let Some(pose) = io.read_fresh(&self.tray_pose)
+            && pose.valid
+        {
+            // Rejections are counted inside the filter; the estimate keeps predicting.
+            self.filter.measure(pose.stamp_ns as f64 * 1e-9, pose.p.into(), pose.q_wxyz);
+        }
+        let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
+        let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
+        let Some(tray) = self.filter.estimate(now_ns as f64 * 1e-9) else { return Ok(()) };
+        let ee = self.ee.compute(&q, &v).map_err(|e| io.error(e.to_string()))?;
+        let x = lcs_state(&ee.p, &ee.v, &tray);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Ok(()); // never feed C3 a NaN; the last good state stays published
+        }
+        self.seq += 1;
+        let out = io.write(&self.out);
+        out.stamp_ns = stamp;
+        out.seq = self.seq;
+        out.x = x;
+        Ok(())
+    }
+}

@@ -1,0 +1,74 @@
+//! The `task` operator: LCS state in; the C3 target and the task status out.
+
+use crate::{Outcome, TaskParams, TaskSequencer};
+use palmflow_messages::{LcsState, TASK_MAX_PHASES, Target, TaskStatus};
+use palmflow_runtime::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+};
+
+impl Params for TaskParams {
+    fn validate(&self, check: &mut ParamCheck) {
+        if let Err(e) = TaskParams::validate(self) {
+            check.require(false, &e.field, e.rule, e.value);
+        }
+        check.require(self.targets.len() <= TASK_MAX_PHASES, "targets", "at most 4 targets fit the status message", self.targets.len());
+    }
+}
+
+/// Ports: `state` (LcsState) in; `target` (Target) and `status` (TaskStatus) out.
+pub struct TaskOp {
+    seq_fsm: TaskSequencer,
+    state: Input<LcsState>,
+    target: Output<Target>,
+    status: Output<TaskStatus>,
+    seq: u64,
+}
+
+impl Operator for TaskOp {
+    type Params = TaskParams;
+    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<Target>("target"), output::<TaskStatus>("status")];
+
+    fn new(params: TaskParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+        let seq_fsm = TaskSequencer::new(params)
+            .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
+        Ok(Self {
+            seq_fsm,
+            state: setup.input("state")?,
+            target: setup.output("target")?,
+            status: setup.output("status")?,
+            seq: 0,
+        })
+    }
+
+    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        // Publish the first target right away so C3 can start before the first state.
+        let (x_des, now_ns) = (self.seq_fsm.output().x_des, io.now_ns());
+        let t = io.write(&self.target);
+        t.stamp_ns = now_ns;
+        t.x_des = x_des;
+        Ok(())
+    }
+
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let now_ns = io.now_ns();
+        let Some(x) = io.read_fresh(&self.state).map(|s| s.x) else { return Ok(()) };
+        let out = *self.seq_fsm.update(now_ns as f64 * 1e-9, &x);
+        self.seq += 1;
+        let t = io.write(&self.target);
+        t.stamp_ns = now_ns;
+        t.seq = self.seq;
+        t.x_des = out.x_des;
+        t.phase = out.phase as u32;
+        let s = io.write(&self.status);
+        s.stamp_ns = now_ns;
+        s.seq = self.seq;
+        s.phase = out.phase as u32;
+        for (dst, r) in s.reached_ns.iter_mut().zip(out.reached_at_s) {
+            *dst = (!r.is_nan()).then(|| (r * 1e9).round() as u64);
+        }
+        s.done = out.outcome != Outcome::Running;
+        s.success = out.outcome == Outcome::Success;
+        Ok(())
+    }
+}

@@ -1,0 +1,103 @@
+//! The `trajectory` operator: C3 plans in, the EE trajectory for the OSC out (control loop).
+
+use crate::{EeTrajectory, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+use palmflow_messages::{C3Plan, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory as EeTrajectoryMsg, LcsState};
+use palmflow_runtime::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+};
+
+const _: () = assert!(crate::EE_TRAJECTORY_MAX_KNOTS == EE_TRAJECTORY_MAX_KNOTS);
+
+impl Params for TrajectoryParams {
+    fn validate(&self, check: &mut ParamCheck) {
+        check.positive("max_plan_age_s", self.max_plan_age_s);
+        check.require(
+            (0.0..1.0).contains(&self.solve_time_filter),
+            "solve_time_filter",
+            "must be in [0, 1)",
+            self.solve_time_filter,
+        );
+    }
+}
+
+/// Ports: `plan` (C3Plan, optional) and `state` (LcsState) in; `ee_trajectory` out.
+pub struct TrajectoryOp {
+    generator: TrajectoryGenerator,
+    plan: Input<C3Plan>,
+    state: Input<LcsState>,
+    out: Output<EeTrajectoryMsg>,
+    seq: u64,
+}
+
+fn secs(ns: u64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+/// Writes an algorithm trajectory into the message (times in ns, clamped at 0).
+pub fn to_message(tr: &EeTrajectory, hold: bool, msg: &mut EeTrajectoryMsg) {
+    msg.n_knots = tr.n as u32;
+    for i in 0..tr.n {
+        msg.t_ns[i] = (tr.t_s[i].max(0.0) * 1e9).round() as u64;
+        msg.p[i] = tr.p[i];
+        msg.v[i] = tr.v[i];
+        msg.f[i] = tr.f[i];
+    }
+    msg.hold = hold;
+}
+
+/// Reads a message into an algorithm trajectory and validates it (NaN, order, knot count).
+pub fn from_message(msg: &EeTrajectoryMsg, tr: &mut EeTrajectory) -> Result<(), crate::TrajectoryError> {
+    let n = msg.n_knots as usize;
+    if n == 0 || n > EE_TRAJECTORY_MAX_KNOTS {
+        return Err(crate::TrajectoryError::KnotCount { found: n, max: EE_TRAJECTORY_MAX_KNOTS });
+    }
+    tr.clear();
+    for i in 0..n {
+        tr.push(secs(msg.t_ns[i]), msg.p[i], msg.v[i], msg.f[i])?;
+    }
+    tr.validate()
+}
+
+impl Operator for TrajectoryOp {
+    type Params = TrajectoryParams;
+    const INPUTS: &'static [PortDecl] = &[input::<C3Plan>("plan").optional(), input::<LcsState>("state")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<EeTrajectoryMsg>("ee_trajectory")];
+
+    fn new(params: TrajectoryParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+        let generator = TrajectoryGenerator::new(params)
+            .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
+        Ok(Self {
+            generator,
+            plan: setup.input("plan")?,
+            state: setup.input("state")?,
+            out: setup.output("ee_trajectory")?,
+            seq: 0,
+        })
+    }
+
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let now_ns = io.now_ns();
+        let now = secs(now_ns);
+        let Some(state) = io.read(&self.state) else { return Ok(()) };
+        let p_ee = [state.x[0], state.x[1], state.x[2]];
+        if let Some(plan) = io.read_fresh(&self.plan) {
+            let view = PlanView {
+                t_state_s: secs(plan.stamp_ns),
+                dt_s: plan.dt_s,
+                solve_time_s: plan.solve_time_s,
+                x: &plan.x,
+                u: &plan.u,
+            };
+            // A rejected plan is counted by the generator; the previous trajectory stays.
+            let _ = self.generator.on_plan(&view, now);
+        }
+        let tr = *self.generator.update(now, p_ee);
+        let hold = self.generator.mode() != TrajectoryMode::Tracking;
+        self.seq += 1;
+        let msg = io.write(&self.out);
+        msg.stamp_ns = now_ns;
+        msg.seq = self.seq;
+        to_message(&tr, hold, msg);
+        Ok(())
+    }
+}
