@@ -136,6 +136,7 @@ pub struct Prepared {
     keep: Vec<Box<dyn std::any::Any + Send>>,
     stats: Vec<(String, Arc<StreamStats>)>,
     remote_machines: Vec<String>,
+    shutting_down: Arc<AtomicBool>,
     graph_name: String,
     machine: String,
 }
@@ -334,6 +335,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let mut keep: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
     let mut stats = Vec::new();
     let mut session_out = None;
+    let shutting_down = Arc::new(AtomicBool::new(false));
     if let Some(scfg) = &opts.session {
         let session = transport::open_session(scfg)?;
         let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
@@ -367,7 +369,14 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
                 let always = consumer_ops(oi, kind.outputs[o].name).iter().any(|&c| !local(&graph.operators[c]));
                 has_remote_consumer[gu] |= always;
-                let qos = StreamQos { priority: unit_priority[gu], congestion: data_cc };
+                // a consumer that reads every sample (queued input) must not lose any: Block
+                let port = kind.outputs[o].name;
+                let pname = &graph.operators[oi].name;
+                let queued = graph.operators.iter().any(|c| {
+                    c.inputs.iter().any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
+                });
+                let congestion = if queued { CongestionControl::Block } else { data_cc };
+                let qos = StreamQos { priority: unit_priority[gu], congestion };
                 out.remote = Some(Box::new(ZenohSink::new(&session, &out.stream.clone(), qos, always)?));
             }
         }
@@ -469,11 +478,15 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             }
         }
         let watch = format!("{}/@pf/op/**", graph.name);
+        let own = format!("{}/@pf/op/{}/", graph.name, machine.clone().unwrap_or_default());
+        let all_local = machine.is_none();
+        let quiet = shutting_down.clone();
         let lost = session
             .liveliness()
             .declare_subscriber(watch.clone())
-            .callback(|s| {
-                if s.kind() == zenoh::sample::SampleKind::Delete {
+            .callback(move |s| {
+                let mine = all_local || s.key_expr().as_str().starts_with(&own);
+                if s.kind() == zenoh::sample::SampleKind::Delete && !mine && !quiet.load(Ordering::Acquire) {
                     tracing::warn!("peer lost: operator token {} disappeared", s.key_expr());
                 }
             })
@@ -493,6 +506,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         keep,
         stats,
         remote_machines,
+        shutting_down,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
     })
@@ -531,6 +545,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         );
     }
     let mut reports: Vec<UnitReport> = Vec::new();
+    let shutting = prep.shutting_down.clone();
     let mut first_err = None;
     for h in handles {
         match h.join() {
@@ -544,6 +559,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
             }
         }
     }
+    shutting.store(true, Ordering::Release);
     if prep.session.is_some() && !prep.remote_machines.is_empty() {
         std::thread::sleep(Duration::from_millis(300)); // let final promises and samples flush
     }

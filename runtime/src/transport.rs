@@ -94,7 +94,6 @@ pub(crate) struct ZenohSink {
     publisher: zenoh::pubsub::Publisher<'static>,
     matching: Arc<AtomicBool>,
     always: bool,
-    _listener: Option<zenoh::matching::MatchingListener<()>>,
 }
 
 impl ZenohSink {
@@ -109,12 +108,13 @@ impl ZenohSink {
             .map_err(derr)?;
         let matching = Arc::new(AtomicBool::new(publisher.matching_status().wait().map(|m| m.matching()).unwrap_or(true)));
         let m2 = matching.clone();
-        let listener = publisher
+        publisher
             .matching_listener()
             .callback(move |s| m2.store(s.matching(), Ordering::Release))
+            .background()
             .wait()
             .map_err(derr)?;
-        Ok(ZenohSink { publisher, matching, always, _listener: Some(listener) })
+        Ok(ZenohSink { publisher, matching, always })
     }
 }
 
