@@ -69,7 +69,10 @@ impl TagDetector {
 
     /// Detects the tags of `image` into `out` (cleared first).
     pub fn detect(&mut self, image: &MonoImageView<'_>, out: &mut Vec<TagObservation>) -> Result<(), PoseError> {
-        if image.width != self.width || image.height != self.height || image.data.len() != (self.width * self.height) as usize {
+        if image.width != self.width
+            || image.height != self.height
+            || image.data.len() != (self.width * self.height) as usize
+        {
             return Err(PoseError::ImageSize {
                 expected_w: self.width,
                 expected_h: self.height,
@@ -91,7 +94,12 @@ impl TagDetector {
                 Point2::new(p.x as f64 - DETECTOR_PIXEL_ORIGIN, p.y as f64 - DETECTOR_PIXEL_ORIGIN)
             });
             if corners_px.iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
-                out.push(TagObservation { id: d.id as u32, corners_px, hamming: d.hamming, decision_margin: d.decision_margin });
+                out.push(TagObservation {
+                    id: d.id as u32,
+                    corners_px,
+                    hamming: d.hamming,
+                    decision_margin: d.decision_margin,
+                });
             }
         }
         Ok(())

@@ -2,10 +2,10 @@
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
+use crate::PoseError;
 use crate::detect::{MonoImageView, TagDetector, TagObservation};
 use crate::fusion::{SolveFailure, TrayPoseSolver};
 use crate::params::PoseEstimatorParams;
-use crate::PoseError;
 
 /// What a [`TrayPoseEstimate`] is worth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -144,8 +144,12 @@ impl PoseEstimator {
         let prior = self.accepted.map(|x_w_tray| self.x_w_camera.inverse() * x_w_tray);
         let fused = match self.solver.solve(&self.observations, prior.as_ref()) {
             Ok(f) => f,
-            Err(SolveFailure::NoKnownTag) => return Ok(self.held(stamp_ns, PoseStatus::NoDetection, PoseSource::Camera)),
-            Err(SolveFailure::Degenerate) => return Ok(self.held(stamp_ns, PoseStatus::SolverFailed, PoseSource::Camera)),
+            Err(SolveFailure::NoKnownTag) => {
+                return Ok(self.held(stamp_ns, PoseStatus::NoDetection, PoseSource::Camera));
+            }
+            Err(SolveFailure::Degenerate) => {
+                return Ok(self.held(stamp_ns, PoseStatus::SolverFailed, PoseSource::Camera));
+            }
         };
         let x_w_tray = self.x_w_camera * fused.x_c_tray;
         let t = x_w_tray.translation.vector;

@@ -125,9 +125,8 @@ impl TrayPoseSolver {
             self.consider(x0, &mut best);
         }
         // Guesses 2, 3: the largest tag alone and its mirror twin (matters when few tags).
-        let largest = (0..self.used.len())
-            .max_by(|&a, &b| self.tag_area(a).total_cmp(&self.tag_area(b)))
-            .expect("non-empty");
+        let largest =
+            (0..self.used.len()).max_by(|&a, &b| self.tag_area(a).total_cmp(&self.tag_area(b))).expect("non-empty");
         if self.used.len() <= 2
             && let Some(x0) = self.plane_homography_pose(4 * largest..4 * largest + 4)
         {
@@ -160,7 +159,13 @@ impl TrayPoseSolver {
             refine = refine_pose(&self.k, &self.obj, &self.px, &x, self.max_iterations);
             x = refine.x_c_obj;
         }
-        Ok(FusedPose { x_c_tray: x, n_tags: self.used.len() as u32, n_tags_seen: n_seen, rms_px: refine.rms_px, refine: refine.status })
+        Ok(FusedPose {
+            x_c_tray: x,
+            n_tags: self.used.len() as u32,
+            n_tags_seen: n_seen,
+            rms_px: refine.rms_px,
+            refine: refine.status,
+        })
     }
 
     /// Refines the guess `x0` and keeps it in `best` if its cost is the lowest so far.

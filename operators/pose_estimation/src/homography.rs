@@ -4,7 +4,9 @@
 //! `m = K^-1 [u v 1]^T`, a pinhole camera gives `m ~ H [X Y 1]^T` with `H = [r1 r2 t']`,
 //! `t' = t + z_plane r3` (`R = [r1 r2 r3]`, `t` the object origin in the camera frame).
 
-use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, SMatrix, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point2, Point3, Rotation3, SMatrix, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
+};
 
 /// Similarity `T` (translate to the centroid, scale to mean distance sqrt 2) of Hartley's
 /// normalisation, as `(cx, cy, s)`: `T p = s (p - c)`.
@@ -57,7 +59,7 @@ pub fn homography_dlt(plane: &[Point2<f64>], img: &[Point2<f64>]) -> Option<Matr
     }
     // A unique null vector needs a clear gap to the next eigenvalue (degenerate layouts have
     // a 2-D null space).
-    if !(esecond > 1e-12 * eig.eigenvalues.amax()) || !esecond.is_finite() {
+    if !esecond.is_finite() || esecond <= 1e-12 * eig.eigenvalues.amax() {
         return None;
     }
     let h = eig.eigenvectors.column(kmin);
@@ -89,7 +91,7 @@ pub fn pose_from_homography(h: &Matrix3<f64>, z_plane: f64) -> Option<Isometry3<
     let h2: Vector3<f64> = h.column(1).into();
     let h3: Vector3<f64> = h.column(2).into();
     let scale = 0.5 * (h1.norm() + h2.norm());
-    if !(scale > 0.0) || !scale.is_finite() {
+    if !scale.is_finite() || scale <= 0.0 {
         return None;
     }
     // The plane origin must be in front of the camera: t'.z > 0.

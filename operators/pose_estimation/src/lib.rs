@@ -78,7 +78,9 @@ pub enum PoseError {
     #[error("AprilTag detector error: {0}; check the image size and decimation parameters")]
     Detector(String),
     /// A motion-capture pose that is not finite or whose quaternion is not unit.
-    #[error("mocap pose must be finite with a unit quaternion [w, x, y, z], found p = {p:?}, q = {q_wxyz:?}; check the mocap source")]
+    #[error(
+        "mocap pose must be finite with a unit quaternion [w, x, y, z], found p = {p:?}, q = {q_wxyz:?}; check the mocap source"
+    )]
     Mocap {
         /// Given position.
         p: [f64; 3],

@@ -188,7 +188,12 @@ impl PoseEstimatorParams {
         check(self.z_plate_top_m.is_finite(), "z_plate_top_m", "finite", self.z_plate_top_m)?;
         check((1..=8).contains(&self.decimation), "decimation", "in 1..=8", self.decimation)?;
         check(positive(self.outlier_tag_rms_px), "outlier_tag_rms_px", "finite and > 0", self.outlier_tag_rms_px)?;
-        check(positive(self.max_reprojection_rms_px), "max_reprojection_rms_px", "finite and > 0", self.max_reprojection_rms_px)?;
+        check(
+            positive(self.max_reprojection_rms_px),
+            "max_reprojection_rms_px",
+            "finite and > 0",
+            self.max_reprojection_rms_px,
+        )?;
         check(positive(self.max_jump_m), "max_jump_m", "finite and > 0", self.max_jump_m)?;
         check(positive(self.max_jump_rad), "max_jump_rad", "finite and > 0", self.max_jump_rad)?;
         check(self.jump_confirm_frames >= 1, "jump_confirm_frames", ">= 1", self.jump_confirm_frames)?;

@@ -137,10 +137,7 @@ pub fn refine_pose(
             let v = Vector3::new(delta[0], delta[1], delta[2]);
             let w = Vector3::new(delta[3], delta[4], delta[5]);
             let rot = UnitQuaternion::from_scaled_axis(w);
-            let cand = Isometry3::from_parts(
-                Translation3::from(rot * x.translation.vector + v),
-                rot * x.rotation,
-            );
+            let cand = Isometry3::from_parts(Translation3::from(rot * x.translation.vector + v), rot * x.rotation);
             match cost(k, &cand, obj, px) {
                 Some(c_new) if c_new <= c => {
                     let small_step = delta.norm() < 1e-12 * (1.0 + x.translation.vector.norm());

@@ -87,9 +87,21 @@ fn cases() -> Vec<Case> {
     vec![
         Case { name: "Table I initial", x_w_tray: tray_pose([0.7, 0.0, 0.485], [0.0, 0.0, 0.0]), occlude: None },
         Case { name: "Table I first target", x_w_tray: tray_pose([0.45, 0.0, 0.485], [0.0, 0.0, 0.0]), occlude: None },
-        Case { name: "lifted, tilted, yawed", x_w_tray: tray_pose([0.45, 0.0, 0.60], [5.0, -3.0, 20.0]), occlude: None },
-        Case { name: "sliding, tilted 10 deg", x_w_tray: tray_pose([0.55, 0.05, 0.52], [2.0, 10.0, -35.0]), occlude: None },
-        Case { name: "EE hides tag 0", x_w_tray: tray_pose([0.62, 0.0, 0.5], [0.0, 0.0, 0.0]), occlude: Some((on(0), 0.15)) },
+        Case {
+            name: "lifted, tilted, yawed",
+            x_w_tray: tray_pose([0.45, 0.0, 0.60], [5.0, -3.0, 20.0]),
+            occlude: None,
+        },
+        Case {
+            name: "sliding, tilted 10 deg",
+            x_w_tray: tray_pose([0.55, 0.05, 0.52], [2.0, 10.0, -35.0]),
+            occlude: None,
+        },
+        Case {
+            name: "EE hides tag 0",
+            x_w_tray: tray_pose([0.62, 0.0, 0.5], [0.0, 0.0, 0.0]),
+            occlude: Some((on(0), 0.15)),
+        },
         Case {
             name: "EE hides tags 1 and 2",
             x_w_tray: tray_pose([0.6, -0.03, 0.55], [-4.0, 6.0, 10.0]),
@@ -137,7 +149,12 @@ fn pose_from_rendered_images_within_5mm_and_1deg() {
         assert!(tilt <= 1f64.to_radians(), "{}: tilt error {} deg", case.name, tilt.to_degrees());
         assert!(rot <= 1f64.to_radians(), "{}: rotation error {} deg", case.name, rot.to_degrees());
         if case.occlude.is_some() {
-            assert!(e.n_tags < 8 && e.n_tags >= 3, "{}: the EE should hide some but not all tags, n_tags {}", case.name, e.n_tags);
+            assert!(
+                e.n_tags < 8 && e.n_tags >= 3,
+                "{}: the EE should hide some but not all tags, n_tags {}",
+                case.name,
+                e.n_tags
+            );
         } else {
             assert_eq!(e.n_tags, 8, "{}: all tags visible", case.name);
         }
@@ -155,7 +172,8 @@ fn detected_ids_are_the_unoccluded_tags() {
     let tags = camera::default_tag_layout();
     let x_w_tray = tray_pose([0.62, 0.0, 0.5], [0.0, 0.0, 0.0]);
     let hidden = 3usize;
-    let x_w_ee = ee_occluding(&cam, &x_w_tray, Point3::new(tags[hidden].center_m[0], tags[hidden].center_m[1], -0.007), 0.15);
+    let x_w_ee =
+        ee_occluding(&cam, &x_w_tray, Point3::new(tags[hidden].center_m[0], tags[hidden].center_m[1], -0.007), 0.15);
     cam.render(&x_w_tray, &x_w_ee, 0, &mut img).unwrap();
     let mut est = PoseEstimator::new(estimator_params(&cam_params, &scene)).unwrap();
     est.estimate(&view(&img), 0).unwrap();
@@ -247,7 +265,8 @@ fn pose_jumps_are_flagged_then_confirmed() {
     let scene = SceneParams::default();
     let mut cam = Camera::new(cam_params.clone(), scene.clone()).unwrap();
     let mut img = cam.new_image();
-    let params = PoseEstimatorParams { max_jump_m: 0.05, jump_confirm_frames: 3, ..estimator_params(&cam_params, &scene) };
+    let params =
+        PoseEstimatorParams { max_jump_m: 0.05, jump_confirm_frames: 3, ..estimator_params(&cam_params, &scene) };
     let mut est = PoseEstimator::new(params).unwrap();
     let a = tray_pose([0.7, 0.0, 0.485], [0.0, 0.0, 0.0]);
     let b = tray_pose([0.55, 0.0, 0.485], [0.0, 0.0, 0.0]); // 15 cm away
@@ -306,7 +325,10 @@ fn tag_tables_and_layouts_agree() {
     }
     let c = CameraParams::default();
     let m = CameraModel::default();
-    assert_eq!((c.width_px, c.height_px, c.fx_px, c.fy_px, c.cx_px, c.cy_px), (m.width_px, m.height_px, m.fx_px, m.fy_px, m.cx_px, m.cy_px));
+    assert_eq!(
+        (c.width_px, c.height_px, c.fx_px, c.fy_px, c.cx_px, c.cy_px),
+        (m.width_px, m.height_px, m.fx_px, m.fy_px, m.cx_px, m.cy_px)
+    );
     assert_eq!((c.position_m, c.look_at_m), (m.position_m, m.look_at_m));
     let (xa, xb) = (c.x_w_camera(), m.x_w_camera());
     assert!((xa.to_homogeneous() - xb.to_homogeneous()).norm() < 1e-15);

@@ -16,7 +16,10 @@ fn project(x_c_obj: &Isometry3<f64>, p: &Point3<f64>) -> Point2<f64> {
 }
 
 fn pose(t: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]))
+    Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    )
 }
 
 fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
@@ -61,7 +64,8 @@ fn single_tag_pose_from_exact_projection_to_1e_6() {
 /// LM from a guess far off (5 cm, ~10 degrees) converges to the exact pose.
 #[test]
 fn refinement_converges_from_a_perturbed_guess() {
-    let obj: Vec<Point3<f64>> = default_tags().iter().flat_map(|t| TAG_CORNERS.map(|[a, b]| t.point(a, b, -0.007))).collect();
+    let obj: Vec<Point3<f64>> =
+        default_tags().iter().flat_map(|t| TAG_CORNERS.map(|[a, b]| t.point(a, b, -0.007))).collect();
     for truth in tag_poses() {
         let px: Vec<_> = obj.iter().map(|p| project(&truth, p)).collect();
         let guess = pose([0.03, -0.02, 0.04], [0.1, -0.08, 0.12]) * truth;
@@ -76,7 +80,8 @@ fn refinement_converges_from_a_perturbed_guess() {
 #[test]
 fn dlt_recovers_a_known_homography() {
     let h_true = Matrix3::new(1.2, 0.1, 30.0, -0.2, 0.9, 10.0, 1e-3, 2e-3, 1.0);
-    let plane: Vec<Point2<f64>> = (0..20).map(|i| Point2::new((i % 5) as f64 * 13.0 - 20.0, (i / 5) as f64 * 9.0 - 10.0)).collect();
+    let plane: Vec<Point2<f64>> =
+        (0..20).map(|i| Point2::new((i % 5) as f64 * 13.0 - 20.0, (i / 5) as f64 * 9.0 - 10.0)).collect();
     let img: Vec<Point2<f64>> = plane
         .iter()
         .map(|p| {

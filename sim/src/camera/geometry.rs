@@ -26,7 +26,7 @@ pub(super) enum Face {
     /// Tray rim's inner wall (normal radial inwards).
     InnerWall,
     /// Box face with outward normal along +-axis (axis 0..3, sign).
-    BoxFace(u8, bool),
+    BoxSide(u8, bool),
 }
 
 #[inline]
@@ -128,7 +128,7 @@ pub(super) fn tray(o: &[f64; 3], d: &[f64; 3], r: f64, r_in: f64, z0: f64, z_pla
 pub(super) fn aabb(o: &[f64; 3], d: &[f64; 3], c: &[f64; 3], h: &[f64; 3]) -> Option<Hit> {
     let mut t_near = f64::NEG_INFINITY;
     let mut t_far = f64::INFINITY;
-    let mut face = Face::BoxFace(0, false);
+    let mut face = Face::BoxSide(0, false);
     for k in 0..3 {
         let lo = c[k] - h[k] - o[k];
         let hi = c[k] + h[k] - o[k];
@@ -145,7 +145,7 @@ pub(super) fn aabb(o: &[f64; 3], d: &[f64; 3], c: &[f64; 3], h: &[f64; 3]) -> Op
         let t_out = ta.max(tb);
         if t_in > t_near {
             t_near = t_in;
-            face = Face::BoxFace(k as u8, positive_face);
+            face = Face::BoxSide(k as u8, positive_face);
         }
         t_far = t_far.min(t_out);
     }
@@ -192,10 +192,10 @@ mod tests {
     #[test]
     fn box_faces() {
         let h = aabb(&[0.0, 0.0, 5.0], &[0.0, 0.0, -1.0], &[0.0; 3], &[1.0; 3]).unwrap();
-        assert_eq!(h.face, Face::BoxFace(2, true));
+        assert_eq!(h.face, Face::BoxSide(2, true));
         assert!((h.t - 4.0).abs() < 1e-12);
         let h = aabb(&[-5.0, 0.5, 0.0], &[1.0, 0.0, 0.0], &[0.0; 3], &[1.0; 3]).unwrap();
-        assert_eq!(h.face, Face::BoxFace(0, false));
+        assert_eq!(h.face, Face::BoxSide(0, false));
         assert!(aabb(&[-5.0, 2.0, 0.0], &[1.0, 0.0, 0.0], &[0.0; 3], &[1.0; 3]).is_none());
     }
 }

@@ -464,11 +464,11 @@ impl Camera {
                         let albedo = if what == 100 { s.albedo_tray } else { s.albedo_ee };
                         (shade(albedo, ndotl), id0 + if h.face == Face::OuterWall { 5 } else { 6 })
                     }
-                    Face::BoxFace(..) => unreachable!("cylinders have no box faces"),
+                    Face::BoxSide(..) => unreachable!("cylinders have no box faces"),
                 }
             }
             i => {
-                let Face::BoxFace(axis, positive) = h.face else { unreachable!("boxes have box faces only") };
+                let Face::BoxSide(axis, positive) = h.face else { unreachable!("boxes have box faces only") };
                 let sign = if positive { 1.0 } else { -1.0 };
                 let id = ID_SUPPORT + 8 * (i - 1) + 2 * axis as u16 + positive as u16;
                 (shade(s.albedo_support, sign * f.light_w[axis as usize]), id)
