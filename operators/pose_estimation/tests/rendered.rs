@@ -333,3 +333,33 @@ fn tag_tables_and_layouts_agree() {
     let (xa, xb) = (c.x_w_camera(), m.x_w_camera());
     assert!((xa.to_homogeneous() - xb.to_homogeneous()).norm() < 1e-15);
 }
+
+/// With one or two tags left (the others covered by something, here simply not printed), the
+/// same fit over their corners still gives the pose; fewer corners, larger error.
+#[test]
+fn few_visible_tags() {
+    let cam_params = CameraParams::default();
+    let full = SceneParams::default();
+    for ids in [vec![0u32], vec![2], vec![1, 5], vec![3, 4]] {
+        let scene =
+            SceneParams { tags: full.tags.iter().filter(|t| ids.contains(&t.id)).cloned().collect(), ..full.clone() };
+        let mut cam = Camera::new(cam_params.clone(), scene).unwrap();
+        let mut img = cam.new_image();
+        let mut worst = (0.0f64, 0.0f64);
+        for (k, x) in [tray_pose([0.7, 0.0, 0.485], [0.0, 0.0, 0.0]), tray_pose([0.5, 0.03, 0.56], [4.0, -6.0, 25.0])]
+            .iter()
+            .enumerate()
+        {
+            let mut est = PoseEstimator::new(estimator_params(&cam_params, &full)).unwrap();
+            cam.render(x, &ee_below(x), k as u64, &mut img).unwrap();
+            let e = est.estimate(&view(&img), 0).unwrap();
+            assert_eq!(e.n_tags as usize, ids.len());
+            let (dp, tilt, _) = errors(&e, x);
+            worst = (worst.0.max(dp), worst.1.max(tilt));
+        }
+        println!("tags {ids:?}: worst |dp| {:.2} mm, tilt {:.3} deg", worst.0 * 1e3, worst.1.to_degrees());
+        // One 6 cm tag at ~1 m constrains depth and tilt less than eight spread over the tray.
+        let (max_dp, max_tilt_deg) = if ids.len() == 1 { (10e-3, 2.0) } else { (5e-3, 1.0) };
+        assert!(worst.0 <= max_dp && worst.1 <= max_tilt_deg.to_radians(), "tags {ids:?}: {worst:?}");
+    }
+}
