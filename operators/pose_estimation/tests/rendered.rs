@@ -359,7 +359,7 @@ fn few_visible_tags() {
         }
         println!("tags {ids:?}: worst |dp| {:.2} mm, tilt {:.3} deg", worst.0 * 1e3, worst.1.to_degrees());
         // One 6 cm tag at ~1 m constrains depth and tilt less than eight spread over the tray.
-        let (max_dp, max_tilt_deg) = if ids.len() == 1 { (10e-3, 2.0) } else { (5e-3, 1.0) };
+        let (max_dp, max_tilt_deg): (f64, f64) = if ids.len() == 1 { (10e-3, 2.0) } else { (5e-3, 1.0) };
         assert!(worst.0 <= max_dp && worst.1 <= max_tilt_deg.to_radians(), "tags {ids:?}: {worst:?}");
     }
 }
