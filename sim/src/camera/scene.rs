@@ -338,3 +338,62 @@ impl SceneParams {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(r: Result<(), CameraError>) -> &'static str {
+        match r {
+            Err(CameraError::InvalidParameter { field, .. }) => field,
+            other => panic!("expected a parameter error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_name_their_field() {
+        let c = CameraParams::default;
+        assert!(c().validate().is_ok() && SceneParams::default().validate().is_ok());
+        assert_eq!(field_of(CameraParams { fy_px: f64::NAN, ..c() }.validate()), "fy_px");
+        assert_eq!(field_of(CameraParams { width_px: 0, ..c() }.validate()), "width_px");
+        assert_eq!(field_of(CameraParams { look_at_m: [1.3, 0.0, 0.0], ..c() }.validate()), "look_at_m");
+        assert_eq!(field_of(CameraParams { aa_samples_per_axis: 0, ..c() }.validate()), "aa_samples_per_axis");
+        assert_eq!(field_of(CameraParams { rate_hz: 0.0, ..c() }.validate()), "rate_hz");
+        let s = SceneParams::default;
+        assert_eq!(field_of(SceneParams { albedo_tray: 1.5, ..s() }.validate()), "albedo_tray");
+        let mut bad = s();
+        bad.tags[0].id = 99;
+        assert_eq!(field_of(bad.validate()), "tags.id");
+        let mut bad = s();
+        bad.tags[0].center_m = [0.2, 0.0];
+        assert_eq!(field_of(bad.validate()), "tags.center_m");
+    }
+
+    /// The camera frame looks at the target with a horizontal x axis and y pointing down.
+    #[test]
+    fn look_at_frame() {
+        let c = CameraParams::default();
+        let x = c.x_w_camera();
+        let r = x.rotation;
+        let z = r * Vector3::z();
+        let to_target = (Vector3::from(c.look_at_m) - Vector3::from(c.position_m)).normalize();
+        assert!((z - to_target).norm() < 1e-12);
+        assert!((r * Vector3::x()).z.abs() < 1e-12);
+        assert!((r * Vector3::y()).z < 0.0);
+        assert!((x.translation.vector - Vector3::from(c.position_m)).norm() < 1e-15);
+    }
+
+    /// The tag's printed axes: `a` along e_u, `b` along e_v = e_u turned by -90 degrees about z,
+    /// so the print reads correctly from above.
+    #[test]
+    fn tag_points() {
+        let t = TagPlacement { id: 0, center_m: [0.1, 0.05], yaw_rad: 0.3, size_m: 0.06 };
+        let (eu, ev) = t.axes();
+        assert!((eu[0] * ev[0] + eu[1] * ev[1]).abs() < 1e-15);
+        // e_u x e_v = -z (rows go "down" when the tag is seen from above with columns to the right).
+        assert!((eu[0] * ev[1] - eu[1] * ev[0] + 1.0).abs() < 1e-15);
+        let p = t.point(1.0, -1.0, -0.007);
+        let expect = [0.1 + 0.03 * (eu[0] - ev[0]), 0.05 + 0.03 * (eu[1] - ev[1])];
+        assert!((p.x - expect[0]).abs() < 1e-15 && (p.y - expect[1]).abs() < 1e-15 && p.z == -0.007);
+    }
+}
