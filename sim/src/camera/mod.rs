@@ -12,8 +12,13 @@
 //! `albedo * (ambient + diffuse * max(0, n . l))`. Area anti-aliasing: the image is sampled at
 //! every pixel corner; a pixel whose four corners see the same surface (same face and material)
 //! is the mean of its corners, any other pixel (an edge) is the box-filtered mean of
-//! `aa_samples_per_axis^2` stratified samples inside it. Optional Gaussian pixel noise is seeded
-//! by `(seed, frame_index)`, so a run is reproducible.
+//! `aa_samples_per_axis^2` stratified samples inside it (if all four corners see the flat plate
+//! top, as at tag-cell edges, a sample's plate point is interpolated from the corners' and only
+//! the texture is looked up). Optional Gaussian pixel noise is seeded by `(seed, frame_index)`,
+//! so a run is reproducible. Cost (640 x 480, default scene): about 7-9 ms of one core per frame.
+//!
+//! Not rendered: the arm's links (only the EE disk occludes), shadows, specular light, lens
+//! distortion and blur.
 //!
 //! This module depends on nothing but `nalgebra`, `serde` and `thiserror`, so it compiles alone.
 //!

@@ -374,9 +374,9 @@ impl Camera {
         }
     }
 
-    /// Casts the ray of sample position `(u, v)` (pixel coordinates).
+    /// Casts the ray of sample position `(u, v)` (pixel coordinates). If the ray hits the
+    /// plate top, `plate_xy` receives the tray-frame hit point.
     #[inline]
-    /// If the ray hits the plate top, `plate_xy` receives the tray-frame hit point.
     fn sample(&self, f: &FrameSetup, u: f64, v: f64, plate_xy: &mut [f32; 2]) -> Sample {
         let p = &self.params;
         let s = &self.scene;
