@@ -140,3 +140,34 @@ friction: { tray_ee: 0.5 }
     assert_eq!(q, q2, "not deterministic");
     assert_eq!(v, v2);
 }
+
+#[test]
+fn ee_disk_pushed_against_a_support_side_stops_there() {
+    let text = "
+robot: { urdf: ../panda_with_disk.urdf, initial: { ee_position: [0.7, 0.06, 0.45] } }
+tray: { urdf: ../tray.urdf, position: [2.0, 2.0, 0.011] }
+supports: { urdf: ../supports.urdf }
+floor: { height: 0.0 }
+friction: { tray_ee: 0.5, tray_supports: 0.18 }
+";
+    let mut sim = Sim::from_scene_str(text, &scenes(), "press.yaml").unwrap();
+    let model = sim.model().unwrap().clone();
+    let mut data = Data::new(&model);
+    let ee = model.frame("ee_disk").unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(7);
+    let q0 = sim.q();
+    for _ in 0..1500 {
+        let (q, v) = (sim.q(), sim.v());
+        let g = gravity(&model, &mut data, &q).unwrap().clone_owned();
+        let mut kin = forward_kinematics(&model, &mut data, &q, &v).unwrap();
+        kin.frame_jacobian(ee, ReferenceFrame::LocalWorldAligned, &mut j);
+        // Hold the posture loosely, push the disk sideways (+y) with 20 N.
+        let tau: [f64; 7] = std::array::from_fn(|i| g[i] + 20.0 * (q0[i] - q[i]) - 4.0 * v[i] + j[(1, i)] * 20.0);
+        sim.step(&tau);
+    }
+    let y = sim.ee_pose().unwrap().translation.y;
+    // The disk's rim (radius 0.0725) rests on the support's side face at y = 0.14.
+    assert!((y - (0.14 - 0.0725)).abs() < 1e-3, "EE at y = {y}");
+    let p = sim.pair("ee_disk/support_left").unwrap();
+    assert!(p.active_points > 0 && p.force_w.y < -5.0, "{p:?}");
+}
