@@ -363,3 +363,30 @@ fn few_visible_tags() {
         assert!(worst.0 <= max_dp && worst.1 <= max_tilt_deg.to_radians(), "tags {ids:?}: {worst:?}");
     }
 }
+
+/// Heavier pixel noise and dimmer light: still all tags, still within 5 mm and 1 degree.
+#[test]
+fn robust_to_noise_and_dim_light() {
+    let cam_params = CameraParams { noise_std: 6.0, seed: 99, ..Default::default() };
+    let scene = SceneParams { ambient: 0.2, diffuse: 0.4, ..Default::default() };
+    let mut cam = Camera::new(cam_params.clone(), scene.clone()).unwrap();
+    let mut img = cam.new_image();
+    for (k, x) in [tray_pose([0.7, 0.0, 0.485], [0.0, 0.0, 0.0]), tray_pose([0.45, 0.02, 0.6], [-3.0, 4.0, 70.0])]
+        .iter()
+        .enumerate()
+    {
+        let mut est = PoseEstimator::new(estimator_params(&cam_params, &scene)).unwrap();
+        cam.render(x, &ee_below(x), k as u64, &mut img).unwrap();
+        let e = est.estimate(&view(&img), 0).unwrap();
+        let (dp, tilt, _) = errors(&e, x);
+        println!(
+            "noisy: n_tags {} rms {:.3} px |dp| {:.2} mm tilt {:.3} deg",
+            e.n_tags,
+            e.reprojection_rms_px,
+            dp * 1e3,
+            tilt.to_degrees()
+        );
+        assert_eq!((e.status, e.n_tags), (PoseStatus::Ok, 8));
+        assert!(dp <= 5e-3 && tilt <= 1f64.to_radians());
+    }
+}
