@@ -180,6 +180,7 @@ impl PoseEstimatorParams {
         )?;
         check(!self.tags.is_empty() && self.tags.len() <= 64, "tags", "1..=64 tags", self.tags.len())?;
         for (i, t) in self.tags.iter().enumerate() {
+            check(t.id < 587, "tags.id", "a tag36h11 id (< 587)", t.id)?;
             check(positive(t.size_m), "tags.size_m", "finite and > 0", t.size_m)?;
             check(t.center_m.iter().all(|x| x.is_finite()), "tags.center_m", "finite", t.center_m)?;
             check(t.yaw_rad.is_finite(), "tags.yaw_rad", "finite", t.yaw_rad)?;

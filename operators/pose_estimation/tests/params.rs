@@ -22,6 +22,9 @@ fn invalid_parameters_name_their_field() {
     let mut p = d();
     p.tags.push(TagOnTray { id: 3, center_m: [0.0, 0.0], yaw_rad: 0.0, size_m: 0.05 });
     assert_eq!(field_of(p), "tags.id");
+    let mut p = d();
+    p.tags[0].id = 587;
+    assert_eq!(field_of(p), "tags.id");
     assert_eq!(field_of(PoseEstimatorParams { max_jump_m: -1.0, ..d() }), "max_jump_m");
     assert_eq!(field_of(PoseEstimatorParams { decimation: 0, ..d() }), "decimation");
     assert_eq!(field_of(PoseEstimatorParams { z_plate_top_m: f64::INFINITY, ..d() }), "z_plate_top_m");
