@@ -37,6 +37,8 @@ pub mod error;
 pub mod geometry;
 pub mod lcs;
 pub mod linalg;
+#[cfg(feature = "operator")]
+pub mod operator;
 pub mod params;
 pub mod projection;
 pub mod qp;

@@ -50,6 +50,8 @@ pub mod clarabel_backend;
 pub mod controller;
 pub mod dense;
 pub mod error;
+#[cfg(feature = "operator")]
+pub mod operator;
 pub mod params;
 pub mod qp;
 

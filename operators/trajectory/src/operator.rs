@@ -81,13 +81,10 @@ impl Operator for TrajectoryOp {
         let Some(state) = io.read(&self.state) else { return Ok(()) };
         let p_ee = [state.x[0], state.x[1], state.x[2]];
         if let Some(plan) = io.read_fresh(&self.plan) {
-            let view = PlanView {
-                t_state_s: secs(plan.stamp_ns),
-                dt_s: plan.dt_s,
-                solve_time_s: plan.solve_time_s,
-                x: &plan.x,
-                u: &plan.u,
-            };
+            // C3 stamps knot 0 at `t_state + tau_bar` (its own filtered solve time, which its
+            // latency compensation also uses), so the knots are already shifted: no second shift.
+            let view =
+                PlanView { t_state_s: secs(plan.t0_ns), dt_s: plan.dt_s, solve_time_s: 0.0, x: &plan.x, u: &plan.u };
             // A rejected plan is counted by the generator; the previous trajectory stays.
             let _ = self.generator.on_plan(&view, now);
         }

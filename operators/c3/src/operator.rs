@@ -1,0 +1,139 @@
+//! The `c3` operator: LCS state and target in, C3 plans out (30-200 Hz, any machine).
+
+use std::time::{Duration, Instant};
+
+use crate::{C3Controller, C3Params, Scene};
+use palmflow_messages::{C3Plan, LcsState, SolveStatus as PlanStatus, Target};
+use palmflow_runtime::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+};
+use serde::{Deserialize, Serialize};
+
+/// Where the solve time used for latency compensation comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveTime {
+    /// `latency_ms`: the modelled delay (lockstep simulation: deterministic).
+    Modelled,
+    /// The measured wall time of the previous solve (realtime graphs, hardware).
+    Measured,
+}
+
+/// Parameters of the `c3` operator.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct C3OpParams {
+    /// C3 parameter file (paper Table III / IV terms), relative to the working directory.
+    /// Default `params/c3_tray.yaml`.
+    pub file: String,
+    /// Modelled computation delay, ms: in `clock: lockstep` a plan solved from the state at `t`
+    /// is delivered at `t + latency_ms`, and the operator is busy until then. Default 10.
+    pub latency_ms: f64,
+    /// Solve time fed to C3's latency compensation. Default `modelled`.
+    pub solve_time: SolveTime,
+}
+
+impl Default for C3OpParams {
+    fn default() -> Self {
+        Self { file: "params/c3_tray.yaml".into(), latency_ms: 10.0, solve_time: SolveTime::Modelled }
+    }
+}
+
+impl Params for C3OpParams {
+    fn validate(&self, check: &mut ParamCheck) {
+        check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
+    }
+}
+
+/// Ports: `state` (LcsState) and `target` (Target) in; `plan` (C3Plan) out. A failed solve
+/// publishes nothing (the loop keeps the last plan) and is counted.
+pub struct C3Op {
+    c3: C3Controller,
+    params: C3OpParams,
+    state: Input<LcsState>,
+    target: Input<Target>,
+    plan: Output<C3Plan>,
+    last_solve_s: f64,
+    seq: u64,
+    failures: u64,
+}
+
+impl C3Op {
+    /// Solves that produced no plan so far.
+    pub fn failures(&self) -> u64 {
+        self.failures
+    }
+}
+
+impl Operator for C3Op {
+    type Params = C3OpParams;
+    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state"), input::<Target>("target")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<C3Plan>("plan")];
+
+    fn new(p: C3OpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+        let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
+        let params = C3Params::from_yaml_file(p.file.as_ref())
+            .map_err(|e| err(format!("params.file `{}`: {e} (paths are relative to the working directory)", p.file)))?;
+        let c3 = C3Controller::new(params.clone(), Scene::from_kind(params.scene)).map_err(|e| err(e.to_string()))?;
+        let state = setup.input("state")?;
+        setup.trigger_on(&state);
+        setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
+        Ok(Self {
+            c3,
+            last_solve_s: p.latency_ms * 1e-3,
+            params: p,
+            state,
+            target: setup.input("target")?,
+            plan: setup.output("plan")?,
+            seq: 0,
+            failures: 0,
+        })
+    }
+
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let (Some(state), Some(target)) = (io.read(&self.state), io.read(&self.target)) else { return Ok(()) };
+        let (x, x_des, t_state_ns) = (state.x, target.x_des, state.stamp_ns);
+        let solve_time_s = match self.params.solve_time {
+            SolveTime::Modelled => self.params.latency_ms * 1e-3,
+            SolveTime::Measured => self.last_solve_s,
+        };
+        let started = Instant::now();
+        let result = self.c3.step(&x, &x_des, t_state_ns as f64 * 1e-9, solve_time_s);
+        let wall_s = started.elapsed().as_secs_f64();
+        let plan = match result {
+            Ok(plan) if plan.status.has_plan() => plan,
+            Ok(_) | Err(_) => {
+                self.failures += 1;
+                return Ok(());
+            }
+        };
+        self.last_solve_s = wall_s;
+        self.seq += 1;
+        let (nh, m) = (plan.u.ncols(), plan.lambda.nrows());
+        let msg = io.write(&self.plan);
+        msg.stamp_ns = t_state_ns;
+        msg.seq = self.seq;
+        msg.t0_ns = (plan.t0_s.max(0.0) * 1e9).round() as u64;
+        msg.dt_s = plan.dt_s;
+        // Knots 0..=N: the final state gets the last input (the plan ends there).
+        msg.n_knots = (nh + 1) as u32;
+        msg.x.clear();
+        msg.u.clear();
+        msg.lambda.clear();
+        for k in 0..=nh {
+            let mut xk = [0.0; 19];
+            xk.iter_mut().enumerate().for_each(|(i, v)| *v = plan.x[(i, k)]);
+            msg.x.push(xk);
+            let ku = k.min(nh - 1);
+            msg.u.push([plan.u[(0, ku)], plan.u[(1, ku)], plan.u[(2, ku)]]);
+        }
+        for k in 0..nh {
+            msg.lambda.extend((0..m).map(|i| plan.lambda[(i, k)]));
+        }
+        msg.n_lambda = m as u32;
+        msg.solve_time_s = wall_s;
+        msg.iterations = self.c3.params().admm_iterations as u32;
+        msg.status = PlanStatus::Solved;
+        Ok(())
+    }
+}
