@@ -12,6 +12,8 @@
 //! orientation error `log(q_des q_tray^-1)` (notes section 3.8), and the task outcome: success once
 //! the last target is reached, failure if the tray falls, leaves the workspace, or time runs out.
 
+#[cfg(feature = "closed-loop")]
+pub mod closed_loop;
 #[cfg(feature = "operator")]
 pub mod operator;
 

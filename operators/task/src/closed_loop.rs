@@ -1,0 +1,747 @@
+//! The tray-retrieval task in closed loop, without the runtime: one thread, deterministic,
+//! simulated time only (feature `closed-loop`).
+//!
+//! Every 1 ms tick `k` (time `t = k dt`, `dt` = the sim's control period):
+//!
+//! ```text
+//! joint state (q, v)  --FK-->  p_ee, v_ee                                  (EeKinematics)
+//! tray pose of the sim at capture ticks (10 Hz) + seeded noise, delivered `pose_latency` later
+//!                     -->  TrayFilter.measure(t_capture, ..) ; TrayFilter.estimate(t)
+//! x = lcs_state(p_ee, v_ee, tray)  -->  TaskSequencer.update(t, x) -> x_des, outcome
+//! every c3_period:   C3Controller.step(x, x_des, t, c3_latency) -> plan, delivered at t + c3_latency
+//! delivered plan  -->  TrajectoryGenerator.on_plan(t_state = t_solve, solve_time = c3_latency)
+//! TrajectoryGenerator.update(t)  -->  Osc.tick(q, v, t, new trajectory?) -> tau
+//! SimFranka.cycle(tau): Franka limiter + one sim step
+//! ```
+//!
+//! C3's computation is modelled in sim time: the plan solved from the state at `t` is applied
+//! from `t + c3_latency`, and both the plan's knot times and the latency compensation use that
+//! latency. The wall time of every C3 call is measured for the report only (no decision reads
+//! the wall clock). A plan whose status is not [`palmflow_c3::SolveStatus::has_plan`] is not
+//! delivered (the trajectory keeps the previous one; it is counted).
+//!
+//! [`run`] returns a [`Summary`] (task outcome, the time each target was reached, counters, the
+//! C3 wall-time percentiles) and, if asked, a time series ([`Sample`]) for plots;
+//! [`robustness_sweep`] repeats the task over seeds of sensor noise and initial tray offset.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use palmflow_c3::{C3Controller, C3Error, C3Params, Scene};
+use palmflow_franka_io::{FrankaIoError, FrankaLimits, SimFranka};
+use palmflow_model::{Model, ModelError};
+use palmflow_osc::{JointState as OscJointState, Osc, OscError, OscParams, OscStatus};
+use palmflow_sim::{Sim, SimError};
+use palmflow_state_estimation::{EeKinematics, FilterParamError, TrayFilter, TrayFilterParams, lcs_state};
+use palmflow_trajectory::{
+    EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams,
+};
+
+use crate::{MAX_TARGETS, Outcome, TaskParamError, TaskParams, TaskSequencer};
+
+/// Most C3 plans in flight (solved, not yet delivered) at once.
+pub const MAX_PLANS_IN_FLIGHT: usize = 32;
+/// Most tray pose measurements in flight at once.
+pub const MAX_POSES_IN_FLIGHT: usize = 64;
+
+/// Why a closed-loop run could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ClosedLoopError {
+    #[error("closed loop: simulator: {0}")]
+    Sim(#[from] SimError),
+    #[error("closed loop: robot model: {0}")]
+    Model(#[from] ModelError),
+    #[error("closed loop: C3: {0}")]
+    C3(#[from] C3Error),
+    #[error("closed loop: OSC: {0}")]
+    Osc(#[from] OscError),
+    #[error("closed loop: Franka limits: {0}")]
+    Franka(#[from] FrankaIoError),
+    #[error("closed loop: task: {0}")]
+    Task(#[from] TaskParamError),
+    #[error("closed loop: tray filter: {0}")]
+    Filter(#[from] FilterParamError),
+    /// (`palmflow_trajectory` does not export its error type; its message is kept.)
+    #[error("closed loop: trajectory: {0}")]
+    Trajectory(String),
+    #[error("closed loop: reading `{path}`: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("closed loop: `{field}` = {value}: {rule}")]
+    Param { field: &'static str, value: String, rule: &'static str },
+}
+
+/// Seeded sensor noise on the tray pose measurements (Gaussian, per axis).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseNoise {
+    /// Position noise standard deviation, m. 0 = none.
+    pub pos_std_m: f64,
+    /// Orientation noise standard deviation (rotation vector, per axis), rad. 0 = none.
+    pub rot_std_rad: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl Default for PoseNoise {
+    fn default() -> Self {
+        Self { pos_std_m: 0.0, rot_std_rad: 0.0, seed: 1 }
+    }
+}
+
+/// Everything a closed-loop run needs. [`ClosedLoopConfig::from_repo`] gives the paper's task.
+#[derive(Debug, Clone)]
+pub struct ClosedLoopConfig {
+    /// Sim scene file (e.g. `models/scenes/tray_supports.yaml`).
+    pub scene_file: PathBuf,
+    /// Offset added to the scene's initial tray position, m (world).
+    pub tray_offset_m: [f64; 3],
+    /// Robot URDF for the estimator's FK and the OSC (the arm with the EE disk).
+    pub robot_urdf: PathBuf,
+    pub c3: C3Params,
+    pub task: TaskParams,
+    pub osc: OscParams,
+    pub trajectory: TrajectoryParams,
+    pub tray_filter: TrayFilterParams,
+    pub franka_limits: FrankaLimits,
+    /// C3 is called every `c3_period_s` of sim time (rounded to ticks). Default 0.02 s.
+    pub c3_period_s: f64,
+    /// Modelled C3 computation latency: a plan solved at `t` is applied from `t + c3_latency_s`
+    /// (rounded to ticks). Default 0.02 s (so with the default period C3 solves back to back at
+    /// 50 Hz, like the paper's 30-60 Hz).
+    pub c3_latency_s: f64,
+    /// Tray pose capture period, s. Default 0.1 (10 Hz motion capture).
+    pub pose_period_s: f64,
+    /// Tray pose latency (capture to delivery), s. Default 0.05.
+    pub pose_latency_s: f64,
+    pub pose_noise: PoseNoise,
+    /// Stop after this much sim time even if the task is still running, s. Default 25.
+    pub max_sim_time_s: f64,
+    /// Record a [`Sample`] every this many ticks; 0 = no time series. Default 0.
+    pub record_every: usize,
+}
+
+/// The repository root (this crate lives in `operators/task`).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+impl ClosedLoopConfig {
+    /// The paper's tray retrieval: `models/scenes/tray_supports.yaml`, `params/c3_tray.yaml`,
+    /// Table I targets, the OSC's defaults, 10 Hz tray poses 50 ms late, C3 at 50 Hz with 20 ms
+    /// latency, no noise, no offset.
+    pub fn from_repo(root: &Path) -> Result<Self, ClosedLoopError> {
+        let c3_file = root.join("params/c3_tray.yaml");
+        let c3 = C3Params::from_yaml_file(&c3_file)?;
+        Ok(Self {
+            scene_file: root.join("models/scenes/tray_supports.yaml"),
+            tray_offset_m: [0.0; 3],
+            robot_urdf: root.join("models/panda_with_disk.urdf"),
+            c3,
+            task: TaskParams::default(),
+            osc: OscParams::default(),
+            trajectory: TrajectoryParams::default(),
+            tray_filter: TrayFilterParams::default(),
+            franka_limits: FrankaLimits::default(),
+            c3_period_s: 0.02,
+            c3_latency_s: 0.02,
+            pose_period_s: 0.1,
+            pose_latency_s: 0.05,
+            pose_noise: PoseNoise::default(),
+            max_sim_time_s: 25.0,
+            record_every: 0,
+        })
+    }
+
+    /// [`Self::from_repo`] of this source tree.
+    pub fn paper() -> Result<Self, ClosedLoopError> {
+        Self::from_repo(&repo_root())
+    }
+}
+
+/// One row of the time series (ground truth from the sim unless named otherwise).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub t_s: f64,
+    /// EE position (FK of the measured joints), m.
+    pub p_ee: [f64; 3],
+    /// EE position the OSC tracks this tick, m.
+    pub p_ee_des: [f64; 3],
+    /// Tray frame origin, m.
+    pub p_tray: [f64; 3],
+    /// Estimated tray position (filter), m (NaN before the first pose).
+    pub p_tray_est: [f64; 3],
+    /// Tray tilt (angle of its z axis from world z), deg.
+    pub tray_tilt_deg: f64,
+    /// Tray target of the current phase, m.
+    pub tray_target: [f64; 3],
+    pub phase: usize,
+    /// The OSC's desired EE force on the environment, N.
+    pub f_des: [f64; 3],
+    /// Contact force of the palm on the tray (sim), N (compare with `f_des`).
+    pub f_palm: [f64; 3],
+    /// Total force of the supports on the tray (sim), N.
+    pub f_supports: [f64; 3],
+}
+
+/// What a run measured that does not depend on the machine (compare two runs with `==`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub outcome: Outcome,
+    /// When each target was first reached (sim time, s), per target of the task.
+    pub reached_at_s: Vec<Option<f64>>,
+    /// Sim time at the end of the run, s.
+    pub sim_time_s: f64,
+    pub ticks: u64,
+    /// C3 calls, and those whose status had no plan (not delivered).
+    pub c3_solves: u64,
+    pub c3_failed: u64,
+    /// Largest tray tilt over the run (ground truth), deg.
+    pub max_tray_tilt_deg: f64,
+    /// Final tray position (ground truth), m.
+    pub final_tray_m: [f64; 3],
+    /// Largest distance between the filter's tray estimate and the truth (after the first pose), m.
+    pub max_tray_estimate_error_m: f64,
+    /// Largest OSC EE position error, m.
+    pub max_ee_tracking_error_m: f64,
+    /// OSC ticks whose QP failed (previous torque repeated).
+    pub osc_qp_failures: u64,
+    /// Ticks in which the OSC's EE acceleration command was clamped.
+    pub osc_acceleration_clamped: u64,
+    /// Cycles in which the Franka limiter clamped torque / torque rate / braked a joint.
+    pub franka_torque_clamped: u64,
+    pub franka_rate_clamped: u64,
+    pub franka_velocity_braked: u64,
+    /// Ticks in which the trajectory generator held because plans were too old.
+    pub trajectory_expired_ticks: u64,
+}
+
+/// Wall-clock measurements of a run (machine dependent; reported, never used in decisions).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallTiming {
+    /// Whole run, s.
+    pub total_s: f64,
+    /// C3 call wall time percentiles, s.
+    pub c3_p50_s: f64,
+    pub c3_p99_s: f64,
+    pub c3_max_s: f64,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub run: RunSummary,
+    pub wall: WallTiming,
+}
+
+impl Summary {
+    /// Whether the task succeeded with every target reached.
+    pub fn success(&self) -> bool {
+        self.run.outcome == Outcome::Success && self.run.reached_at_s.iter().all(|r| r.is_some())
+    }
+}
+
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = &self.run;
+        let reached: Vec<String> =
+            r.reached_at_s.iter().map(|t| t.map_or("-".to_string(), |t| format!("{t:.3}"))).collect();
+        write!(
+            f,
+            "{:?} reached [{}] s; sim {:.3} s; C3 {} solves ({} failed), wall p50 {:.2} ms p99 {:.2} ms max {:.2} ms; \
+             max tilt {:.2} deg; final tray [{:.3}, {:.3}, {:.3}]; est err max {:.1} mm; EE err max {:.1} mm; \
+             OSC qp fail {}, acc clamp {}; franka torque/rate/vel {}/{}/{}; traj expired {} ticks; wall {:.2} s",
+            r.outcome,
+            reached.join(", "),
+            r.sim_time_s,
+            r.c3_solves,
+            r.c3_failed,
+            self.wall.c3_p50_s * 1e3,
+            self.wall.c3_p99_s * 1e3,
+            self.wall.c3_max_s * 1e3,
+            r.max_tray_tilt_deg,
+            r.final_tray_m[0],
+            r.final_tray_m[1],
+            r.final_tray_m[2],
+            r.max_tray_estimate_error_m * 1e3,
+            r.max_ee_tracking_error_m * 1e3,
+            r.osc_qp_failures,
+            r.osc_acceleration_clamped,
+            r.franka_torque_clamped,
+            r.franka_rate_clamped,
+            r.franka_velocity_braked,
+            r.trajectory_expired_ticks,
+            self.wall.total_s,
+        )
+    }
+}
+
+/// Seeded Gaussian generator (splitmix64 + Box-Muller); no dependency, reproducible everywhere.
+#[derive(Debug, Clone)]
+pub struct NoiseRng {
+    state: u64,
+}
+
+impl NoiseRng {
+    pub fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in (0, 1].
+    pub fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+    /// Standard normal.
+    pub fn gaussian(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingPose {
+    due_tick: u64,
+    t_capture_s: f64,
+    p: Vector3<f64>,
+    q_wxyz: [f64; 4],
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingPlan {
+    due_tick: u64,
+    t_state_s: f64,
+    dt_s: f64,
+    n: usize,
+    x: [[f64; 19]; EE_TRAJECTORY_MAX_KNOTS],
+    u: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
+}
+
+fn ticks(field: &'static str, s: f64, dt: f64, min: u64) -> Result<u64, ClosedLoopError> {
+    let n = (s / dt).round();
+    if !(s.is_finite() && n >= min as f64) {
+        return Err(ClosedLoopError::Param {
+            field,
+            value: s.to_string(),
+            rule: "must be a finite time of at least the given number of sim ticks",
+        });
+    }
+    Ok(n as u64)
+}
+
+/// The closed loop: all operators' algorithm objects and the sim, stepped by [`ClosedLoop::tick`].
+pub struct ClosedLoop {
+    franka: SimFranka,
+    tray_body: usize,
+    ee: EeKinematics,
+    filter: TrayFilter,
+    task: TaskSequencer,
+    c3: C3Controller,
+    traj: TrajectoryGenerator,
+    osc: Osc,
+    dt_s: f64,
+    tick: u64,
+    c3_period_ticks: u64,
+    c3_latency_ticks: u64,
+    c3_latency_s: f64,
+    pose_period_ticks: u64,
+    pose_latency_ticks: u64,
+    noise: PoseNoise,
+    rng: NoiseRng,
+    poses: VecDeque<PendingPose>,
+    plans: VecDeque<PendingPlan>,
+    c3_wall_s: Vec<f64>,
+    max_ticks: u64,
+    record_every: usize,
+    samples: Vec<Sample>,
+    run: RunSummary,
+    outcome: Outcome,
+}
+
+impl ClosedLoop {
+    /// Builds the sim (with the tray offset), the stack, and checks every parameter.
+    pub fn new(cfg: &ClosedLoopConfig) -> Result<Self, ClosedLoopError> {
+        let text = std::fs::read_to_string(&cfg.scene_file)
+            .map_err(|e| ClosedLoopError::Io { path: cfg.scene_file.clone(), message: e.to_string() })?;
+        let mut scene: palmflow_sim::scene::SceneFile = serde_saphyr::from_str(&text).map_err(|e| {
+            ClosedLoopError::Io { path: cfg.scene_file.clone(), message: format!("scene YAML: {e}") }
+        })?;
+        for (p, o) in scene.tray.position.iter_mut().zip(cfg.tray_offset_m) {
+            *p += o;
+        }
+        let base = cfg.scene_file.parent().unwrap_or(Path::new("."));
+        let file = cfg.scene_file.display().to_string();
+        let sim = Sim::new(palmflow_sim::scene::resolve(&scene, base, &file)?)?;
+        let dt_s = sim.dt();
+        let tray_body = sim.body_id("tray").unwrap_or(0);
+        let model = sim.model().ok_or(ClosedLoopError::Param {
+            field: "scene_file",
+            value: file.clone(),
+            rule: "the scene needs a robot",
+        })?;
+        let mut data = palmflow_model::Data::new(model);
+        let g = palmflow_model::gravity(model, &mut data, &sim.q())?;
+        let tau0: [f64; 7] = std::array::from_fn(|i| g[i]);
+        let franka = SimFranka::new(sim, cfg.franka_limits, &tau0)?;
+
+        let robot = Model::from_urdf_file(&cfg.robot_urdf)?;
+        let ee = EeKinematics::new(robot.clone(), &cfg.osc.ee_frame)?;
+        let osc = Osc::new(robot, cfg.osc.clone())?;
+        let c3 = C3Controller::new(cfg.c3.clone(), Scene::from_kind(cfg.c3.scene))?;
+        if cfg.c3.N + 1 > EE_TRAJECTORY_MAX_KNOTS {
+            return Err(ClosedLoopError::Param {
+                field: "c3.N",
+                value: cfg.c3.N.to_string(),
+                rule: "the EE trajectory holds at most 15 plan knots",
+            });
+        }
+        let c3_period_ticks = ticks("c3_period_s", cfg.c3_period_s, dt_s, 1)?;
+        let c3_latency_ticks = ticks("c3_latency_s", cfg.c3_latency_s, dt_s, 0)?;
+        if c3_latency_ticks / c3_period_ticks >= MAX_PLANS_IN_FLIGHT as u64 {
+            return Err(ClosedLoopError::Param {
+                field: "c3_latency_s",
+                value: cfg.c3_latency_s.to_string(),
+                rule: "at most 31 C3 periods (plans in flight)",
+            });
+        }
+        let pose_period_ticks = ticks("pose_period_s", cfg.pose_period_s, dt_s, 1)?;
+        let pose_latency_ticks = ticks("pose_latency_s", cfg.pose_latency_s, dt_s, 0)?;
+        if pose_latency_ticks / pose_period_ticks >= MAX_POSES_IN_FLIGHT as u64 {
+            return Err(ClosedLoopError::Param {
+                field: "pose_latency_s",
+                value: cfg.pose_latency_s.to_string(),
+                rule: "at most 63 pose periods",
+            });
+        }
+        let n = &cfg.pose_noise;
+        if !(n.pos_std_m >= 0.0 && n.rot_std_rad >= 0.0 && n.pos_std_m.is_finite() && n.rot_std_rad.is_finite()) {
+            return Err(ClosedLoopError::Param {
+                field: "pose_noise",
+                value: format!("{n:?}"),
+                rule: "standard deviations must be finite and >= 0",
+            });
+        }
+        let max_ticks = ticks("max_sim_time_s", cfg.max_sim_time_s, dt_s, 1)?;
+        let task = TaskSequencer::new(cfg.task.clone())?;
+        let n_targets = cfg.task.targets.len();
+        let c3_latency_s = c3_latency_ticks as f64 * dt_s;
+        Ok(Self {
+            franka,
+            tray_body,
+            ee,
+            filter: TrayFilter::new(cfg.tray_filter)?,
+            task,
+            c3,
+            traj: TrajectoryGenerator::new(cfg.trajectory).map_err(|e| ClosedLoopError::Trajectory(e.to_string()))?,
+            osc,
+            dt_s,
+            tick: 0,
+            c3_period_ticks,
+            c3_latency_ticks,
+            c3_latency_s,
+            pose_period_ticks,
+            pose_latency_ticks,
+            noise: cfg.pose_noise,
+            rng: NoiseRng::new(cfg.pose_noise.seed),
+            poses: VecDeque::with_capacity(MAX_POSES_IN_FLIGHT),
+            plans: VecDeque::with_capacity(MAX_PLANS_IN_FLIGHT),
+            c3_wall_s: Vec::with_capacity(max_ticks as usize / c3_period_ticks as usize + 1),
+            max_ticks,
+            record_every: cfg.record_every,
+            samples: Vec::with_capacity(if cfg.record_every > 0 { max_ticks as usize / cfg.record_every + 1 } else { 0 }),
+            run: RunSummary {
+                outcome: Outcome::Running,
+                reached_at_s: vec![None; n_targets],
+                sim_time_s: 0.0,
+                ticks: 0,
+                c3_solves: 0,
+                c3_failed: 0,
+                max_tray_tilt_deg: 0.0,
+                final_tray_m: [0.0; 3],
+                max_tray_estimate_error_m: 0.0,
+                max_ee_tracking_error_m: 0.0,
+                osc_qp_failures: 0,
+                osc_acceleration_clamped: 0,
+                franka_torque_clamped: 0,
+                franka_rate_clamped: 0,
+                franka_velocity_braked: 0,
+                trajectory_expired_ticks: 0,
+            },
+            outcome: Outcome::Running,
+        })
+    }
+
+    /// The simulator (ground truth).
+    pub fn sim(&self) -> &Sim {
+        self.franka.sim()
+    }
+
+    /// The task outcome so far.
+    pub fn outcome(&self) -> Outcome {
+        self.outcome
+    }
+
+    /// Sim time, s.
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * self.dt_s
+    }
+
+    /// The C3 controller (its last plan, LCS).
+    pub fn c3(&self) -> &C3Controller {
+        &self.c3
+    }
+
+    /// One 1 kHz tick; returns the task outcome after it.
+    pub fn tick(&mut self) -> Outcome {
+        let k = self.tick;
+        let t = k as f64 * self.dt_s;
+        let js = self.franka.state();
+
+        // Tray poses: capture at 10 Hz from the truth, deliver after the latency.
+        if k % self.pose_period_ticks == 0 && self.poses.len() < MAX_POSES_IN_FLIGHT {
+            let pose = self.franka.sim().body_pose(self.tray_body);
+            let mut p = pose.translation.vector;
+            let mut q = pose.rotation;
+            if self.noise.pos_std_m > 0.0 {
+                for i in 0..3 {
+                    p[i] += self.noise.pos_std_m * self.rng.gaussian();
+                }
+            }
+            if self.noise.rot_std_rad > 0.0 {
+                let r = Vector3::from_fn(|_, _| self.noise.rot_std_rad * self.rng.gaussian());
+                q = UnitQuaternion::from_scaled_axis(r) * q;
+            }
+            self.poses.push_back(PendingPose {
+                due_tick: k + self.pose_latency_ticks,
+                t_capture_s: t,
+                p,
+                q_wxyz: [q.w, q.i, q.j, q.k],
+            });
+        }
+        while let Some(m) = self.poses.front().copied()
+            && m.due_tick <= k
+        {
+            self.poses.pop_front();
+            self.filter.measure(m.t_capture_s, m.p, m.q_wxyz);
+        }
+
+        // State estimation.
+        let ee = self.ee.compute(&js.q, &js.v).expect("the sim's joint state has 7 finite entries");
+        let tray = self.filter.estimate(t);
+        let x = tray.map(|tr| lcs_state(&ee.p, &ee.v, &tr));
+        if let Some(tr) = tray {
+            let truth = self.franka.sim().body_pose(self.tray_body).translation.vector;
+            self.run.max_tray_estimate_error_m = self.run.max_tray_estimate_error_m.max((tr.p - truth).norm());
+        }
+
+        // Task and C3.
+        if let Some(x) = x.as_ref() {
+            let out = *self.task.update(t, x);
+            self.outcome = out.outcome;
+            for (r, &at) in self.run.reached_at_s.iter_mut().zip(&out.reached_at_s[..MAX_TARGETS]) {
+                if r.is_none() && !at.is_nan() {
+                    *r = Some(at);
+                }
+            }
+            if k % self.c3_period_ticks == 0 && self.plans.len() < MAX_PLANS_IN_FLIGHT {
+                let wall = Instant::now();
+                let res = self.c3.step(x, &out.x_des, t, self.c3_latency_s);
+                self.c3_wall_s.push(wall.elapsed().as_secs_f64());
+                self.run.c3_solves += 1;
+                match res {
+                    Ok(plan) if plan.status.has_plan() => {
+                        let n = plan.u.ncols();
+                        let mut pp = PendingPlan {
+                            due_tick: k + self.c3_latency_ticks,
+                            t_state_s: t,
+                            dt_s: plan.dt_s,
+                            n,
+                            x: [[0.0; 19]; EE_TRAJECTORY_MAX_KNOTS],
+                            u: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
+                        };
+                        for i in 0..n {
+                            for r in 0..19 {
+                                pp.x[i][r] = plan.x[(r, i)];
+                            }
+                            for r in 0..3 {
+                                pp.u[i][r] = plan.u[(r, i)];
+                            }
+                        }
+                        self.plans.push_back(pp);
+                    }
+                    _ => self.run.c3_failed += 1,
+                }
+            }
+        }
+
+        // Trajectory.
+        let mode_before = self.traj.mode();
+        let mut changed = false;
+        while let Some(p) = self.plans.front()
+            && p.due_tick <= k
+        {
+            let p = self.plans.pop_front().expect("front exists");
+            let view = PlanView {
+                t_state_s: p.t_state_s,
+                dt_s: p.dt_s,
+                solve_time_s: self.c3_latency_s,
+                x: &p.x[..p.n],
+                u: &p.u[..p.n],
+            };
+            changed |= self.traj.on_plan(&view, t).is_ok();
+        }
+        let first = k == 0;
+        self.traj.update(t, ee.p);
+        changed |= first || self.traj.mode() != mode_before;
+        if self.traj.mode() == TrajectoryMode::Expired {
+            self.run.trajectory_expired_ticks += 1;
+        }
+
+        // OSC and the robot.
+        let state = OscJointState { q: js.q, v: js.v };
+        let out = self.osc.tick(&state, t, changed.then(|| self.traj.trajectory()));
+        let tau = out.tau;
+        let d = out.diagnostics;
+        if out.status == OscStatus::QpFailed {
+            self.run.osc_qp_failures += 1;
+        }
+        if d.acceleration_clamped {
+            self.run.osc_acceleration_clamped += 1;
+        }
+        let e = d.position_error_m;
+        self.run.max_ee_tracking_error_m =
+            self.run.max_ee_tracking_error_m.max((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
+        let (_, rep) = self.franka.cycle(Some(&tau));
+        self.run.franka_torque_clamped += rep.torque_clamped as u64;
+        self.run.franka_rate_clamped += rep.rate_clamped as u64;
+        self.run.franka_velocity_braked += rep.velocity_braked as u64;
+
+        // Ground truth bookkeeping (state after the step).
+        let sim = self.franka.sim();
+        let pose = sim.body_pose(self.tray_body);
+        let z = pose.rotation * Vector3::z();
+        let tilt_deg = z.z.clamp(-1.0, 1.0).acos().to_degrees();
+        self.run.max_tray_tilt_deg = self.run.max_tray_tilt_deg.max(tilt_deg);
+        self.tick += 1;
+        if self.record_every > 0 && k % self.record_every as u64 == 0 {
+            let pair_force = |name: &str| sim.pair(name).map_or([0.0; 3], |p| p.force_w.into());
+            let mut f_sup = [0.0; 3];
+            for p in sim.contact_pairs() {
+                if p.name.starts_with("tray/") && p.name != "tray/ee_disk" && p.name != "tray/floor" {
+                    for i in 0..3 {
+                        f_sup[i] += p.force_w[i];
+                    }
+                }
+            }
+            let spec = self.task.params().targets[self.task.output().phase.min(self.task.params().targets.len() - 1)];
+            let est = tray.map_or([f64::NAN; 3], |e| e.p.into());
+            self.samples.push(Sample {
+                t_s: t,
+                p_ee: ee.p,
+                p_ee_des: d.p_des_w_ee,
+                p_tray: pose.translation.vector.into(),
+                p_tray_est: est,
+                tray_tilt_deg: tilt_deg,
+                tray_target: spec.tray,
+                phase: self.task.output().phase,
+                f_des: d.lambda_des,
+                f_palm: pair_force("tray/ee_disk"),
+                f_supports: f_sup,
+            });
+        }
+        self.outcome
+    }
+
+    /// Runs until the task ends or `max_sim_time_s`; returns the summary and the time series.
+    pub fn run(mut self) -> (Summary, Vec<Sample>) {
+        let wall = Instant::now();
+        while self.outcome == Outcome::Running && self.tick < self.max_ticks {
+            self.tick();
+        }
+        let total_s = wall.elapsed().as_secs_f64();
+        let mut run = self.run.clone();
+        run.outcome = self.outcome;
+        run.ticks = self.tick;
+        run.sim_time_s = self.tick as f64 * self.dt_s;
+        run.final_tray_m = self.franka.sim().body_pose(self.tray_body).translation.vector.into();
+        let mut w = self.c3_wall_s.clone();
+        w.sort_by(f64::total_cmp);
+        let pct = |q: f64| if w.is_empty() { 0.0 } else { w[((w.len() - 1) as f64 * q).round() as usize] };
+        let wall = WallTiming { total_s, c3_p50_s: pct(0.5), c3_p99_s: pct(0.99), c3_max_s: pct(1.0) };
+        (Summary { run, wall }, self.samples)
+    }
+}
+
+/// Runs one closed-loop task.
+pub fn run(cfg: &ClosedLoopConfig) -> Result<(Summary, Vec<Sample>), ClosedLoopError> {
+    Ok(ClosedLoop::new(cfg)?.run())
+}
+
+/// The configuration of sweep run `seed`: `base` plus tray pose noise (1 mm, 0.01 rad) from the
+/// seed and an initial tray offset uniform in +-1 cm in x and y (drawn from the seed).
+pub fn sweep_config(base: &ClosedLoopConfig, seed: u64) -> ClosedLoopConfig {
+    let mut rng = NoiseRng::new(seed ^ 0x5EED_0FF5_E7);
+    let mut off = [0.0; 3];
+    for o in off.iter_mut().take(2) {
+        *o = 0.01 * (2.0 * rng.uniform() - 1.0);
+    }
+    ClosedLoopConfig {
+        tray_offset_m: off,
+        pose_noise: PoseNoise { pos_std_m: 0.001, rot_std_rad: 0.01, seed },
+        ..base.clone()
+    }
+}
+
+/// One run of a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepRun {
+    pub seed: u64,
+    pub tray_offset_m: [f64; 3],
+    pub summary: Summary,
+}
+
+/// Runs [`sweep_config`] for every seed.
+pub fn robustness_sweep(base: &ClosedLoopConfig, seeds: &[u64]) -> Result<Vec<SweepRun>, ClosedLoopError> {
+    seeds
+        .iter()
+        .map(|&seed| {
+            let cfg = sweep_config(base, seed);
+            let (summary, _) = run(&cfg)?;
+            Ok(SweepRun { seed, tray_offset_m: cfg.tray_offset_m, summary })
+        })
+        .collect()
+}
+
+/// Writes a time series as CSV (header + one line per sample).
+pub fn write_csv(samples: &[Sample], out: &mut impl std::io::Write) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "t,ee_x,ee_y,ee_z,ee_des_x,ee_des_y,ee_des_z,tray_x,tray_y,tray_z,tray_est_x,tray_est_y,tray_est_z,\
+         tilt_deg,target_x,target_y,target_z,phase,f_des_x,f_des_y,f_des_z,f_palm_x,f_palm_y,f_palm_z,\
+         f_sup_x,f_sup_y,f_sup_z"
+    )?;
+    for s in samples {
+        let v3 = |a: [f64; 3]| format!("{:.6},{:.6},{:.6}", a[0], a[1], a[2]);
+        writeln!(
+            out,
+            "{:.3},{},{},{},{},{:.4},{},{},{},{},{}",
+            s.t_s,
+            v3(s.p_ee),
+            v3(s.p_ee_des),
+            v3(s.p_tray),
+            v3(s.p_tray_est),
+            s.tray_tilt_deg,
+            v3(s.tray_target),
+            s.phase,
+            v3(s.f_des),
+            v3(s.f_palm),
+            v3(s.f_supports)
+        )?;
+    }
+    Ok(())
+}
