@@ -14,11 +14,20 @@ pub struct TrajectoryParams {
     pub solve_time_filter: f64,
     /// Shift knot times by the filtered solve time (paper section V-C). Default true.
     pub shift_by_solve_time: bool,
+    /// The EE's own weight `m_ee g` (world, N), added to C3's input `u` to give the force the EE
+    /// exerts on the environment: `f = u + m_ee g`. C3's `u` is the arm's force on the EE body
+    /// (it includes holding the 0.37 kg disk, about 3.63 N up), while the OSC's model already
+    /// carries the disk, so passing `u` straight through pushes 3.63 N too hard (the paper's
+    /// code does). Default `[0, 0, -0.37 * 9.81]`; `[0, 0, 0]` reproduces the paper's code.
+    pub ee_weight_n: [f64; 3],
 }
+
+/// The EE disk's weight in world, N (0.37 kg, `models/panda_with_disk.urdf`).
+pub const EE_DISK_WEIGHT_N: [f64; 3] = [0.0, 0.0, -0.37 * 9.81];
 
 impl Default for TrajectoryParams {
     fn default() -> Self {
-        Self { max_plan_age_s: 0.3, solve_time_filter: 0.95, shift_by_solve_time: true }
+        Self { max_plan_age_s: 0.3, solve_time_filter: 0.95, shift_by_solve_time: true, ee_weight_n: EE_DISK_WEIGHT_N }
     }
 }
 
@@ -49,6 +58,9 @@ impl TrajectoryParams {
                 value: self.solve_time_filter,
                 rule: "must be in [0, 1)",
             });
+        }
+        if let Some(&w) = self.ee_weight_n.iter().find(|w| !w.is_finite()) {
+            return Err(PlanError::Param { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
         }
         Ok(())
     }
@@ -151,7 +163,12 @@ impl TrajectoryGenerator {
         let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
         if let Some(c) = current {
-            let _ = self.traj.push(t_now_s, c.p.into(), c.v.into(), c.f.into()); // empty: cannot fail
+            // Position and velocity continue from the current command (no jump); the force is the
+            // new plan's, first-order hold at `t_now_s`: the plan's first input is the one to apply
+            // now. (Holding the old command's force here delays every plan's force by up to one
+            // knot: with replans faster than the knot spacing the first input is never applied.)
+            let f = self.env_force(plan_force_at(plan, shift, t_now_s));
+            let _ = self.traj.push(t_now_s, c.p.into(), c.v.into(), f); // empty: cannot fail
         }
         for (i, (x, u)) in plan.x.iter().zip(plan.u).enumerate() {
             let t = plan.t_state_s + shift + i as f64 * plan.dt_s;
@@ -159,12 +176,12 @@ impl TrajectoryGenerator {
                 continue;
             }
             // check_plan bounds the knot count, so the trajectory cannot overflow.
-            let _ = self.traj.push(t, [x[0], x[1], x[2]], [x[10], x[11], x[12]], *u);
+            let _ = self.traj.push(t, [x[0], x[1], x[2]], [x[10], x[11], x[12]], self.env_force(*u));
         }
         if self.traj.n == 0 {
             // No command yet and every knot is already in the past: start at the plan's last knot.
             let (x, u) = (plan.x[plan.x.len() - 1], plan.u[plan.u.len() - 1]);
-            let _ = self.traj.push(t_now_s, [x[0], x[1], x[2]], [0.0; 3], u);
+            let _ = self.traj.push(t_now_s, [x[0], x[1], x[2]], [0.0; 3], self.env_force(u));
         }
         self.plan_state_time_s = plan.t_state_s;
         self.mode = TrajectoryMode::Tracking;
@@ -195,9 +212,27 @@ impl TrajectoryGenerator {
         self.traj.evaluate(t_now_s)
     }
 
+    /// The force on the environment for C3's input `u` (force on the EE body).
+    fn env_force(&self, u: [f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|i| u[i] + self.params.ee_weight_n[i])
+    }
+
     fn has_command(&self) -> bool {
         self.mode != TrajectoryMode::NoPlan || self.has_hold
     }
+}
+
+/// The plan's force at `t_s` (first-order hold between its knots, knot `i` at
+/// `t_state + shift + i dt`; the end values outside).
+fn plan_force_at(plan: &PlanView<'_>, shift: f64, t_s: f64) -> [f64; 3] {
+    let n = plan.u.len();
+    let s = ((t_s - plan.t_state_s - shift) / plan.dt_s).clamp(0.0, (n - 1) as f64);
+    let i = (s.floor() as usize).min(n.saturating_sub(2));
+    if n == 1 {
+        return plan.u[0];
+    }
+    let w = s - i as f64;
+    std::array::from_fn(|r| (1.0 - w) * plan.u[i][r] + w * plan.u[i + 1][r])
 }
 
 fn check_plan(plan: &PlanView<'_>) -> Result<(), PlanError> {
@@ -259,7 +294,7 @@ mod tests {
     }
 
     #[test]
-    fn switching_plans_never_jumps_the_command() {
+    fn switching_plans_never_jumps_the_position() {
         let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
         g.update(0.0, [0.5, 0.0, 0.45]);
         let (x, u) = plan(0.5, 0.2, 5.0);
@@ -272,10 +307,53 @@ mod tests {
         let after = g.sample(t_switch);
         assert!((before.p - after.p).norm() < 1e-12, "position continuous");
         assert!((before.v - after.v).norm() < 1e-12, "velocity continuous");
-        assert!((before.f - after.f).norm() < 1e-12, "force continuous");
+        // The force is the new plan's from the switch on (its u is constant here).
+        let w = EE_DISK_WEIGHT_N[2];
+        assert!((after.f.z - (12.0 + w)).abs() < 1e-12, "force {}", after.f.z);
         // And the new plan is reached at its later knots.
         let later = g.sample(0.04 + 0.15);
         assert!((later.p.x - (0.53 - 0.1 * 0.15)).abs() < 1e-12);
+    }
+
+    /// C3 replans every 20 ms with 20 ms latency while its knots are 75 ms apart: the force
+    /// commanded right after each switch must be the new plan's first input (first-order hold at
+    /// the switch time), not a blend that starts from the previous command and heads for knot 1.
+    /// (Holding the old force at the switch knot dropped knot 0, so u_0 was never applied.)
+    #[test]
+    fn fast_replans_apply_each_plans_first_input() {
+        let p = TrajectoryParams { ee_weight_n: [0.0; 3], ..Default::default() };
+        let mut g = TrajectoryGenerator::new(p).unwrap();
+        g.update(0.0, [0.5, 0.0, 0.45]);
+        let (latency, period) = (0.02, 0.02);
+        for j in 0..10 {
+            let t_state = j as f64 * period;
+            let t_now = t_state + latency;
+            let (x, mut u) = plan(0.5, 0.0, 0.0);
+            // First input -10 N, the later ones 0: what C3 wants now differs from knot 1.
+            for (i, ui) in u.iter_mut().enumerate() {
+                ui[0] = if i == 0 { -10.0 } else { 0.0 };
+            }
+            g.on_plan(&PlanView { t_state_s: t_state, dt_s: 0.075, solve_time_s: latency, x: &x, u: &u }, t_now)
+                .unwrap();
+            let f = g.sample(t_now).f.x;
+            assert!((f + 10.0).abs() < 1e-9, "replan {j}: force {f} at the switch, want u_0 = -10");
+            // 10 ms later the hold has moved 10/75 of the way to knot 1.
+            let f10 = g.sample(t_now + 0.01).f.x;
+            assert!((f10 - (-10.0 + 10.0 * 0.01 / 0.075)).abs() < 1e-9, "replan {j}: {f10}");
+        }
+    }
+
+    #[test]
+    fn the_ee_weight_is_taken_out_of_the_force() {
+        let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
+        // Holding the EE alone: C3's u is m_ee g up; the EE pushes nothing on the environment.
+        let (x, u) = plan(0.5, 0.0, 0.37 * 9.81);
+        g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
+        for t in [0.0, 0.1, 0.3] {
+            assert!(g.sample(t).f.norm() < 1e-12, "t {t}: {:?}", g.sample(t).f);
+        }
+        let bad = TrajectoryParams { ee_weight_n: [0.0, f64::NAN, 0.0], ..Default::default() };
+        assert!(TrajectoryGenerator::new(bad).is_err());
     }
 
     #[test]

@@ -4,12 +4,15 @@
 //! time, `i = 0..N-1`), the planned EE position `p_i` (x[0..3]), velocity `v_i` (x[10..13]) and the
 //! force `u_i` the arm applies to the EE. This crate turns that into an [`EeTrajectory`]: a
 //! piecewise **cubic Hermite** curve through `(t_i, p_i, v_i)` — so the OSC gets a position, a
-//! velocity and an acceleration consistent with the plan — and a first-order hold of the force.
+//! velocity and an acceleration consistent with the plan — and a first-order hold of the force
+//! the EE exerts on the environment, `f_i = u_i + m_ee g` ([`TrajectoryParams::ee_weight_n`]: C3's
+//! `u` includes holding the EE itself, which the OSC's model already does).
 //!
 //! [`TrajectoryGenerator`] does the bookkeeping a real robot needs:
 //! - knot times are shifted by the filtered solve time (paper section V-C);
-//! - a new plan starts from the commanded position, velocity and force of the old one at the
-//!   switch time, so there is never a jump in the command;
+//! - a new plan starts from the commanded position and velocity of the old one at the switch
+//!   time, so the position command never jumps; the force at the switch is the new plan's (its
+//!   first input is what C3 wants applied now);
 //! - when the newest plan is older than `max_plan_age_s` it holds the last commanded position with
 //!   zero velocity and zero force feed-forward, and resumes when plans return.
 //!
@@ -20,5 +23,5 @@ mod hermite;
 #[cfg(feature = "operator")]
 pub mod operator;
 
-pub use generator::{PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+pub use generator::{EE_DISK_WEIGHT_N, PlanError, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};
