@@ -114,6 +114,7 @@ pub fn all_types() -> &'static [MessageType] {
         MessageType::of::<LoopDiagnostics>(),
         MessageType::of::<SimGroundTruth>(),
         MessageType::of::<OscDiagnostics>(),
+        MessageType::of::<FrankaStatus>(),
     ];
     ALL
 }

@@ -55,6 +55,8 @@ pub mod camera;
 pub mod error;
 pub mod geometry;
 pub mod manifold;
+#[cfg(feature = "operator")]
+pub mod operator;
 pub mod scene;
 pub mod solver;
 pub mod world;

@@ -2,6 +2,7 @@
 
 mod c3_plan;
 mod ee_trajectory;
+mod franka_status;
 mod image;
 mod joint_state;
 mod joint_torque;
@@ -16,6 +17,7 @@ mod tray_pose;
 
 pub use c3_plan::C3Plan;
 pub use ee_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeTrajectory};
+pub use franka_status::FrankaStatus;
 pub use image::Image;
 pub use joint_state::{JointState, N_JOINTS};
 pub use joint_torque::JointTorque;

@@ -25,6 +25,8 @@
 //! = limit the command, step the simulator 1 ms, return the joint state (q, v, measured torque).
 
 pub mod limiter;
+#[cfg(feature = "operator")]
+pub mod operator;
 pub mod sim_backend;
 
 pub use limiter::{CycleReport, FrankaIoError, FrankaLimits, LimitCounters, Limiter, NJ};

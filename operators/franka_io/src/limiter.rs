@@ -1,12 +1,12 @@
 //! The Franka command limiter (see the crate doc for the rules and their order).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Joints of the Panda.
 pub const NJ: usize = 7;
 
 /// Published Panda limits (libfranka 0.9.x) and the velocity brake gain.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrankaLimits {
     /// Torque limits [N m]. Default 87 (joints 1-4), 12 (5-7).

@@ -30,6 +30,8 @@ pub mod detect;
 mod estimator;
 pub mod fusion;
 pub mod homography;
+#[cfg(feature = "operator")]
+pub mod operator;
 mod params;
 pub mod pnp;
 

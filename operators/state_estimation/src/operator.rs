@@ -22,7 +22,11 @@ pub struct StateEstimationParams {
 
 impl Default for StateEstimationParams {
     fn default() -> Self {
-        Self { urdf: "models/panda_with_disk.urdf".into(), ee_frame: "ee_disk".into(), tray_filter: TrayFilterParams::default() }
+        Self {
+            urdf: "models/panda_with_disk.urdf".into(),
+            ee_frame: "ee_disk".into(),
+            tray_filter: TrayFilterParams::default(),
+        }
     }
 }
 
@@ -52,8 +56,9 @@ impl Operator for StateEstimationOp {
 
     fn new(p: StateEstimationParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let setup_err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
-        let model = Model::from_urdf_file(p.urdf.as_ref())
-            .map_err(|e| setup_err(format!("params.urdf `{}`: {e} (paths are relative to the working directory)", p.urdf)))?;
+        let model = Model::from_urdf_file(p.urdf.as_ref()).map_err(|e| {
+            setup_err(format!("params.urdf `{}`: {e} (paths are relative to the working directory)", p.urdf))
+        })?;
         let ee = EeKinematics::new(model, &p.ee_frame).map_err(|e| setup_err(format!("params.ee_frame: {e}")))?;
         let filter = TrayFilter::new(p.tray_filter).map_err(|e| setup_err(e.to_string()))?;
         Ok(Self {

@@ -11,7 +11,12 @@ impl Params for TaskParams {
         if let Err(e) = TaskParams::validate(self) {
             check.require(false, &e.field, e.rule, e.value);
         }
-        check.require(self.targets.len() <= TASK_MAX_PHASES, "targets", "at most 4 targets fit the status message", self.targets.len());
+        check.require(
+            self.targets.len() <= TASK_MAX_PHASES,
+            "targets",
+            "at most 4 targets fit the status message",
+            self.targets.len(),
+        );
     }
 }
 

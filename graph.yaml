@@ -1,0 +1,47 @@
+# Tray retrieval (Yang & Posa, section VII): slide the tray off the supports onto the palm, lift
+# it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
+# time; C3's and the camera pipeline's computation delays are modelled in sim time).
+#
+#   sim --image--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
+#                                        \--> task --target--> c3
+#
+# Run:  cargo run --release -- launch graph.yaml
+# Move C3 to another machine: see graphs/two_machines.yaml.
+name: tray-retrieval
+clock: lockstep
+loops:
+  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order.
+  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us }
+operators:
+  sim:
+    kind: sim
+    params: { scene: models/scenes/tray_supports.yaml }
+    inputs: { torque: franka/torque_cmd, stop: task/status }
+  pose:
+    kind: pose_estimation
+    params: { latency_ms: 50 }
+    inputs: { image: sim/image }
+  state:
+    kind: state_estimation
+    loop: control
+    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+  task:
+    kind: task
+    inputs: { state: state/lcs_state }
+  c3:
+    kind: c3
+    params: { file: params/c3_tray.yaml, latency_ms: 10 }
+    inputs: { state: state/lcs_state, target: task/target }
+  trajectory:
+    kind: trajectory
+    loop: control
+    inputs: { plan: c3/plan, state: state/lcs_state }
+  osc:
+    kind: osc
+    loop: control
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+  franka:
+    kind: franka_io
+    loop: control
+    params: { backend: sim }
+    inputs: { joint_state: sim/joint_state, torque: osc/torque }

@@ -1,0 +1,77 @@
+//! The `pose_estimation` operator: camera images in, tray poses (stamped with the capture time) out.
+
+use std::time::Duration;
+
+use crate::{MonoImageView, PoseEstimator, PoseEstimatorParams};
+use palmflow_messages::{Image, TrayPose};
+use palmflow_runtime::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the `pose_estimation` operator.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PoseOpParams {
+    /// Modelled delay from capture to the published pose (transfer + detection), ms: in
+    /// `clock: lockstep` the pose of an image captured at `t` is published at `t + latency_ms`.
+    /// Default 50 (with the camera's 10 Hz, like the paper's motion capture).
+    pub latency_ms: f64,
+    /// Camera model, tag layout and gating (must match the camera that took the images).
+    pub estimator: PoseEstimatorParams,
+}
+
+impl Default for PoseOpParams {
+    fn default() -> Self {
+        Self { latency_ms: 50.0, estimator: PoseEstimatorParams::default() }
+    }
+}
+
+impl Params for PoseOpParams {
+    fn validate(&self, check: &mut ParamCheck) {
+        check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
+        if let Err(e) = self.estimator.validate() {
+            check.require(false, "estimator", &e.to_string(), "(see message)");
+        }
+    }
+}
+
+/// Ports: `image` (Image, mono8) in; `tray_pose` (TrayPose) out. A frame with no usable tags,
+/// or a pose jump, publishes `valid: false` with the last accepted pose (never NaN).
+pub struct PoseOp {
+    estimator: PoseEstimator,
+    image: Input<Image>,
+    tray_pose: Output<TrayPose>,
+    seq: u64,
+}
+
+impl Operator for PoseOp {
+    type Params = PoseOpParams;
+    const INPUTS: &'static [PortDecl] = &[input::<Image>("image")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<TrayPose>("tray_pose")];
+
+    fn new(p: PoseOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+        let estimator = PoseEstimator::new(p.estimator)
+            .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
+        setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
+        Ok(Self { estimator, image: setup.input("image")?, tray_pose: setup.output("tray_pose")?, seq: 0 })
+    }
+
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let Some(img) = io.read_fresh(&self.image) else { return Ok(()) };
+        let view = MonoImageView { width: img.width, height: img.height, data: &img.data };
+        let est = match self.estimator.estimate(&view, img.stamp_ns) {
+            Ok(est) => est,
+            // A malformed image (wrong size): reported as a missing frame, the run goes on.
+            Err(_) => self.estimator.missing_frame(img.stamp_ns),
+        };
+        self.seq += 1;
+        let out = io.write(&self.tray_pose);
+        out.stamp_ns = est.stamp_ns;
+        out.seq = self.seq;
+        out.p = est.p;
+        out.q_wxyz = est.q_wxyz;
+        out.valid = est.status.is_accepted();
+        Ok(())
+    }
+}
