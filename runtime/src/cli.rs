@@ -30,6 +30,98 @@ enum Command {
     },
     /// Run a graph (the operators of one machine, or all of it).
     Launch(LaunchArgs),
+    /// Live operators (with their machine) and streams (with their types).
+    List {
+        #[command(flatten)]
+        net: NetArgs,
+        /// Only this graph.
+        #[arg(long)]
+        graph: Option<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print decoded samples of a stream (key expression) as JSON lines.
+    Echo {
+        /// Stream key, e.g. `tray-retrieval/c3/plan` (wildcards allowed).
+        stream: String,
+        #[command(flatten)]
+        net: NetArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Rate of a stream: Hz and min/max/std of the period, one JSON line per second.
+    Hz {
+        /// Stream key.
+        stream: String,
+        #[command(flatten)]
+        net: NetArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Record streams (default: all) to MCAP, JSON messages with a JSON schema per type.
+    Record {
+        /// Output file.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Stream keys (default: every stream).
+        streams: Vec<String>,
+        #[command(flatten)]
+        net: NetArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchWhat {
+    /// In-process hop, Zenoh hop between two processes at 1 kHz beside raw TCP, loop tick cost.
+    Transport {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Samples per measurement.
+        #[arg(long, default_value_t = 2000)]
+        samples: usize,
+        /// (internal) run as the echo peer of the Zenoh hop, listening on this endpoint.
+        #[arg(long, hide = true)]
+        echo_peer: Option<String>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct NetArgs {
+    /// Zenoh endpoint of a running graph (repeatable; default tcp/127.0.0.1:7447).
+    #[arg(long)]
+    connect: Vec<String>,
+}
+
+impl NetArgs {
+    fn session(&self) -> Result<zenoh::Session, crate::transport::TransportError> {
+        let connect = if self.connect.is_empty() { vec![DEFAULT_ENDPOINT.to_string()] } else { self.connect.clone() };
+        crate::transport::open_session(&crate::transport::SessionConfig { connect, ..Default::default() })
+    }
+}
+
+#[derive(clap::Args, Debug)]
+struct LimitArgs {
+    /// Stop after this many samples.
+    #[arg(long)]
+    count: Option<u64>,
+    /// Stop after this long (`5s`).
+    #[arg(long, value_parser = crate::graph::parse_duration)]
+    duration: Option<u64>,
+}
+
+impl LimitArgs {
+    fn limits(&self) -> crate::monitor::Limits {
+        crate::monitor::Limits { count: self.count, duration: self.duration.map(std::time::Duration::from_nanos) }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -85,7 +177,13 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
     match cli.command {
         Command::Check { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
-                println!("{}: ok ({} operators, {} machines, {} loops)", file.display(), g.operators.len(), g.machines.len(), g.loops.len());
+                println!(
+                    "{}: ok ({} operators, {} machines, {} loops)",
+                    file.display(),
+                    g.operators.len(),
+                    g.machines.len(),
+                    g.loops.len()
+                );
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -95,6 +193,52 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
             }
         },
         Command::Launch(args) => launch(args, reg),
+        Command::List { net, graph, json } => with_session(&net, |session| {
+            let l = crate::monitor::list(&session, graph.as_deref());
+            if json {
+                println!("{}", serde_json::to_string(&l).unwrap_or_default());
+            } else {
+                println!("operators:");
+                for (g, m, o, k) in &l.operators {
+                    println!("  {g}/{o}  kind {k}  on {m}");
+                }
+                println!("streams:");
+                for (k, t) in &l.streams {
+                    println!("  {k}  {t}");
+                }
+            }
+            ExitCode::SUCCESS
+        }),
+        Command::Echo { stream, net, limits } => with_session(&net, |session| {
+            let stop = stop_on_signal();
+            let mut out = std::io::stdout().lock();
+            match crate::monitor::echo(&session, reg, &stream, limits.limits(), &stop, &mut out) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => fail(e),
+            }
+        }),
+        Command::Hz { stream, net, limits } => with_session(&net, |session| {
+            let stop = stop_on_signal();
+            let mut out = std::io::stdout().lock();
+            match crate::monitor::hz(&session, &stream, limits.limits(), &stop, &mut out) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => fail(e),
+            }
+        }),
+        Command::Record { output, streams, net, limits } => with_session(&net, |session| {
+            let stop = stop_on_signal();
+            match crate::monitor::record(&session, reg, &streams, &output, limits.limits(), &stop) {
+                Ok(n) => {
+                    eprintln!("palmflow: recorded {n} samples to {}", output.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(e),
+            }
+        }),
+        Command::Bench { what: BenchWhat::Transport { json, samples, echo_peer } } => {
+            init_logging();
+            crate::bench::transport_cli(json, samples, echo_peer)
+        }
         Command::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
                 print!("{}", crate::mermaid::mermaid(&g, reg));
@@ -115,7 +259,8 @@ pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 pub fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,palmflow_runtime=info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    let _ =
+        tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
 }
 
 /// A flag set on Ctrl-C or SIGTERM.
@@ -175,7 +320,9 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
                     drop(l);
                     cfg.listen = vec![DEFAULT_ENDPOINT.into()];
                 }
-                Err(_) => tracing::warn!("{DEFAULT_ENDPOINT} is taken: running without a listening endpoint (give --listen to attach monitors)"),
+                Err(_) => tracing::warn!(
+                    "{DEFAULT_ENDPOINT} is taken: running without a listening endpoint (give --listen to attach monitors)"
+                ),
             }
         }
         Some(cfg)
@@ -197,5 +344,25 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
             eprintln!("palmflow: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+fn fail(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("palmflow: {e}");
+    ExitCode::FAILURE
+}
+
+fn with_session(net: &NetArgs, f: impl FnOnce(zenoh::Session) -> ExitCode) -> ExitCode {
+    init_logging();
+    match net.session() {
+        Ok(s) => {
+            // give the peer discovery a moment before subscribing / querying
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            let code = f(s.clone());
+            use zenoh::Wait;
+            let _ = s.close().wait();
+            code
+        }
+        Err(e) => fail(e),
     }
 }

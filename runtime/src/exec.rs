@@ -114,7 +114,11 @@ impl<M: Message> TypedEdge<M> {
     fn new(cap: usize) -> Self {
         let init = cap.min(4096).max(4);
         TypedEdge {
-            q: Mutex::new(EdgeQ { items: VecDeque::with_capacity(init), free: Vec::with_capacity(init + 1), overflow: 0 }),
+            q: Mutex::new(EdgeQ {
+                items: VecDeque::with_capacity(init),
+                free: Vec::with_capacity(init + 1),
+                overflow: 0,
+            }),
             cap,
         }
     }
@@ -262,12 +266,23 @@ pub(crate) struct Member {
 }
 
 impl Member {
-    pub(crate) fn new(name: &str, op: Box<dyn DynOperator>, inputs: &[crate::PortDecl], outputs: &[crate::PortDecl], graph: &str) -> Member {
+    pub(crate) fn new(
+        name: &str,
+        op: Box<dyn DynOperator>,
+        inputs: &[crate::PortDecl],
+        outputs: &[crate::PortDecl],
+        graph: &str,
+    ) -> Member {
         let io = Io {
             now_ns: 0,
             inputs: inputs
                 .iter()
-                .map(|p| InSlot { value: (p.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false })
+                .map(|p| InSlot {
+                    value: (p.erased.new_value)(),
+                    meta: SampleMeta::default(),
+                    has: false,
+                    fresh: false,
+                })
                 .collect(),
             outputs: outputs.iter().map(|p| OutSlot { value: (p.erased.new_value)(), dirty: false }).collect(),
             finished: false,
@@ -453,7 +468,8 @@ impl Unit {
 
     /// The unit's thread body.
     pub(crate) fn run(mut self, ctx: &RunCtx) -> Result<UnitReport, OperatorError> {
-        let r = self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
+        let r =
+            self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
         ctx.promises.raise(self.id, u64::MAX);
         self.stop_all();
         if r.is_err() {
@@ -519,7 +535,10 @@ impl Unit {
             Trigger::Clock(period) | Trigger::Period(period) => {
                 let mut next = Instant::now();
                 loop {
-                    if ctx.stop.load(Ordering::Acquire) || self.all_finished() || end.is_some_and(|e| Instant::now() >= e) {
+                    if ctx.stop.load(Ordering::Acquire)
+                        || self.all_finished()
+                        || end.is_some_and(|e| Instant::now() >= e)
+                    {
                         return Ok(());
                     }
                     let now = Instant::now();

@@ -255,10 +255,10 @@ impl Overrides {
     }
     /// Parses `op.field=value`.
     pub fn parse_set(s: &str) -> Result<(String, String, String), String> {
-        let (lhs, value) = s.split_once('=').ok_or_else(|| format!("expected `--set operator.param=value`, found `{s}`"))?;
-        let (op, field) = lhs
-            .split_once('.')
-            .ok_or_else(|| format!("expected `--set operator.param=value`, found `{s}`"))?;
+        let (lhs, value) =
+            s.split_once('=').ok_or_else(|| format!("expected `--set operator.param=value`, found `{s}`"))?;
+        let (op, field) =
+            lhs.split_once('.').ok_or_else(|| format!("expected `--set operator.param=value`, found `{s}`"))?;
         Ok((op.trim().into(), field.trim().into(), value.into()))
     }
 }
@@ -388,14 +388,19 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
         }
     };
     if !name.is_empty() && !valid_id(&name) {
-        cx.err(root.get("name").map(|n| n.loc).unwrap_or_default(), format!("graph name `{name}` must use only letters, digits, `_` and `-`"));
+        cx.err(
+            root.get("name").map(|n| n.loc).unwrap_or_default(),
+            format!("graph name `{name}` must use only letters, digits, `_` and `-`"),
+        );
     }
     let clock = root
         .get("clock")
-        .map(|n| from_node::<ClockMode>(n).unwrap_or_else(|e| {
-            cx.node_err(e, n.loc, "`clock` (expected `lockstep` or `realtime`)");
-            ClockMode::Lockstep
-        }))
+        .map(|n| {
+            from_node::<ClockMode>(n).unwrap_or_else(|e| {
+                cx.node_err(e, n.loc, "`clock` (expected `lockstep` or `realtime`)");
+                ClockMode::Lockstep
+            })
+        })
         .unwrap_or_default();
     let lease_ns = root.get("lease").and_then(|n| match from_node::<Dur>(n) {
         Ok(d) => Some(d.0),
@@ -419,7 +424,9 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                     let raw = if matches!(v.node, Node::Null) {
                         Some(RawMachine { zenoh: None })
                     } else {
-                        from_node::<RawMachine>(v).map_err(|e| cx.node_err(e, v.loc, &format!("machine `{}`", k.name))).ok()
+                        from_node::<RawMachine>(v)
+                            .map_err(|e| cx.node_err(e, v.loc, &format!("machine `{}`", k.name)))
+                            .ok()
                     };
                     if let Some(raw) = raw {
                         machines.push(Machine { name: k.name.clone(), zenoh: raw.zenoh.map(|z| dir.join(z)) });
@@ -457,7 +464,13 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                             let tloc = v.get("trigger").map(|n| n.loc).unwrap_or(v.loc);
                             let trigger = parse_stream(&raw.trigger);
                             if trigger.is_none() {
-                                cx.err(tloc, format!("loop `{}`: trigger `{}` must be a stream `operator/port`", k.name, raw.trigger));
+                                cx.err(
+                                    tloc,
+                                    format!(
+                                        "loop `{}`: trigger `{}` must be a stream `operator/port`",
+                                        k.name, raw.trigger
+                                    ),
+                                );
                             }
                             loops.push(RawLoopDef {
                                 name: k.name.clone(),
@@ -469,7 +482,13 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                         }
                         Err(e) => {
                             cx.node_err(e, v.loc, &format!("loop `{}`", k.name));
-                            loops.push(RawLoopDef { name: k.name.clone(), loc: k.loc, trigger: None, period_ns: None, deadline_ns: None });
+                            loops.push(RawLoopDef {
+                                name: k.name.clone(),
+                                loc: k.loc,
+                                trigger: None,
+                                period_ns: None,
+                                deadline_ns: None,
+                            });
                         }
                     }
                 }
@@ -540,7 +559,10 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                                 _ => cx.err(vv.loc, format!("operator `{opname}`: `inputs` must map input ports to streams `operator/port`, found {}", vv.describe())),
                             }
                         }
-                        other => cx.err(kk.loc, format!("operator `{opname}`: unknown key `{other}`; expected one of: {}", OPK.join(", "))),
+                        other => cx.err(
+                            kk.loc,
+                            format!("operator `{opname}`: unknown key `{other}`; expected one of: {}", OPK.join(", ")),
+                        ),
                     }
                 }
                 if op.kind.is_none() && v.get("kind").is_none() {
@@ -555,12 +577,18 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
     for (opn, m) in &ov.place {
         match raw_ops.iter_mut().find(|o| &o.name == opn) {
             Some(o) => o.machine = Some((m.clone(), Loc::default())),
-            None => cx.diags.push(Diagnostic { loc: None, message: format!("--place {opn}={m}: no operator `{opn}` in the graph") }),
+            None => cx.diags.push(Diagnostic {
+                loc: None,
+                message: format!("--place {opn}={m}: no operator `{opn}` in the graph"),
+            }),
         }
     }
     for (opn, field, value) in &ov.set {
         let Some(o) = raw_ops.iter_mut().find(|o| &o.name == opn) else {
-            cx.diags.push(Diagnostic { loc: None, message: format!("--set {opn}.{field}={value}: no operator `{opn}` in the graph") });
+            cx.diags.push(Diagnostic {
+                loc: None,
+                message: format!("--set {opn}.{field}={value}: no operator `{opn}` in the graph"),
+            });
             continue;
         };
         let mut vnode = match parse_yaml(value) {
@@ -590,7 +618,13 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
     };
     for lp in &loops {
         if op_names.contains(&lp.name) {
-            cx.err(lp.loc, format!("loop `{}` has the name of an operator; its diagnostics stream `{}/diagnostics` would collide", lp.name, lp.name));
+            cx.err(
+                lp.loc,
+                format!(
+                    "loop `{}` has the name of an operator; its diagnostics stream `{}/diagnostics` would collide",
+                    lp.name, lp.name
+                ),
+            );
         }
     }
     for op in &raw_ops {
@@ -598,7 +632,10 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
             Some((k, kloc)) => match reg.kind(k) {
                 Some(s) => Some(s),
                 None => {
-                    cx.err(*kloc, format!("operator `{}`: unknown operator kind `{k}`; known kinds: {}", op.name, kinds_list()));
+                    cx.err(
+                        *kloc,
+                        format!("operator `{}`: unknown operator kind `{k}`; known kinds: {}", op.name, kinds_list()),
+                    );
                     None
                 }
             },
@@ -612,7 +649,11 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                         "operator `{}` is placed on undefined machine `{m}`; defined machines: {}{}",
                         op.name,
                         known.join(", "),
-                        if implicit_machine { " (the graph defines no `machines:`, so all operators run on `local`)" } else { "" }
+                        if implicit_machine {
+                            " (the graph defines no `machines:`, so all operators run on `local`)"
+                        } else {
+                            ""
+                        }
                     );
                     if mloc.line == 0 {
                         cx.diags.push(Diagnostic { loc: None, message: format!("--place: {msg}") });
@@ -624,19 +665,29 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
             }
             None if single_machine => machines[0].name.clone(),
             None => {
-                cx.err(op.loc, format!(
-                    "operator `{}` has no `machine:` and the graph defines {} machines ({}); choose one",
-                    op.name,
-                    machines.len(),
-                    machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ")
-                ));
+                cx.err(
+                    op.loc,
+                    format!(
+                        "operator `{}` has no `machine:` and the graph defines {} machines ({}); choose one",
+                        op.name,
+                        machines.len(),
+                        machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                );
                 String::new()
             }
         };
         if let Some((l, lloc)) = &op.loop_name {
             if !loops.iter().any(|x| &x.name == l) {
                 let known: Vec<&str> = loops.iter().map(|x| x.name.as_str()).collect();
-                cx.err(*lloc, format!("operator `{}`: loop `{l}` is not defined under `loops:` (defined: {})", op.name, if known.is_empty() { "none".into() } else { known.join(", ") }));
+                cx.err(
+                    *lloc,
+                    format!(
+                        "operator `{}`: loop `{l}` is not defined under `loops:` (defined: {})",
+                        op.name,
+                        if known.is_empty() { "none".into() } else { known.join(", ") }
+                    ),
+                );
             }
         }
         let mut inputs = Vec::new();
@@ -644,32 +695,45 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
         let mut params = None;
         if let Some(spec) = spec {
             if spec.clock_source && op.loop_name.is_some() {
-                cx.err(op.loop_name.as_ref().map(|l| l.1).unwrap_or(op.loc), format!("operator `{}` (kind `{}`) is a clock source and cannot be in a loop group", op.name, spec.name));
+                cx.err(
+                    op.loop_name.as_ref().map(|l| l.1).unwrap_or(op.loc),
+                    format!(
+                        "operator `{}` (kind `{}`) is a clock source and cannot be in a loop group",
+                        op.name, spec.name
+                    ),
+                );
             }
             for (port, ploc, srcs) in &op.inputs {
                 let Some((port_index, decl)) = spec.inputs.iter().enumerate().find(|(_, p)| p.name == port) else {
                     let known: Vec<&str> = spec.inputs.iter().map(|p| p.name).collect();
-                    cx.err(*ploc, format!(
-                        "operator `{}` (kind `{}`) has no input port `{port}`; its inputs are: {}",
-                        op.name,
-                        spec.name,
-                        if known.is_empty() { "none".into() } else { known.join(", ") }
-                    ));
+                    cx.err(
+                        *ploc,
+                        format!(
+                            "operator `{}` (kind `{}`) has no input port `{port}`; its inputs are: {}",
+                            op.name,
+                            spec.name,
+                            if known.is_empty() { "none".into() } else { known.join(", ") }
+                        ),
+                    );
                     continue;
                 };
                 if srcs.len() > 1 {
                     let list: Vec<String> = srcs.iter().map(|(s, l)| format!("`{s}` ({l})")).collect();
-                    cx.err(srcs[1].1, format!(
-                        "input `{}.{port}` ({}) has {} producers: {}; an input takes exactly one stream",
-                        op.name,
-                        decl.ty.name,
-                        srcs.len(),
-                        list.join(", ")
-                    ));
+                    cx.err(
+                        srcs[1].1,
+                        format!(
+                            "input `{}.{port}` ({}) has {} producers: {}; an input takes exactly one stream",
+                            op.name,
+                            decl.ty.name,
+                            srcs.len(),
+                            list.join(", ")
+                        ),
+                    );
                     continue;
                 }
                 if inputs.iter().any(|e: &InputEdge| &e.port == port) {
-                    let first = inputs.iter().position(|e: &InputEdge| &e.port == port).map(|i| locs[i]).unwrap_or_default();
+                    let first =
+                        inputs.iter().position(|e: &InputEdge| &e.port == port).map(|i| locs[i]).unwrap_or_default();
                     cx.err(*ploc, format!(
                         "input `{}.{port}` ({}) has two producers (first wired at {first}); an input takes exactly one stream",
                         op.name, decl.ty.name
@@ -680,14 +744,23 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                     continue;
                 };
                 let Some(from) = parse_stream(src) else {
-                    cx.err(*sloc, format!("operator `{}`: input `{port}` must name a stream `operator/port`, found `{src}`", op.name));
+                    cx.err(
+                        *sloc,
+                        format!(
+                            "operator `{}`: input `{port}` must name a stream `operator/port`, found `{src}`",
+                            op.name
+                        ),
+                    );
                     continue;
                 };
                 let Some(prod) = raw_ops.iter().find(|o| o.name == from.operator) else {
-                    cx.err(*sloc, format!(
-                        "input `{}.{port}` is wired to `{from}`, but there is no operator `{}` in the graph",
-                        op.name, from.operator
-                    ));
+                    cx.err(
+                        *sloc,
+                        format!(
+                            "input `{}.{port}` is wired to `{from}`, but there is no operator `{}` in the graph",
+                            op.name, from.operator
+                        ),
+                    );
                     continue;
                 };
                 if let Some(pspec) = prod.kind.as_ref().and_then(|(k, _)| reg.kind(k)) {
@@ -705,10 +778,13 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                             continue;
                         }
                         Some(out) if out.ty.name != decl.ty.name => {
-                            cx.err(*sloc, format!(
-                                "type mismatch: output `{from}` ({}) feeds input `{}.{port}` ({})",
-                                out.ty.name, op.name, decl.ty.name
-                            ));
+                            cx.err(
+                                *sloc,
+                                format!(
+                                    "type mismatch: output `{from}` ({}) feeds input `{}.{port}` ({})",
+                                    out.ty.name, op.name, decl.ty.name
+                                ),
+                            );
                             continue;
                         }
                         Some(_) => {}
@@ -731,7 +807,8 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                 Err(fails) => {
                     for f in fails {
                         let field = if f.field.is_empty() { String::new() } else { format!(" `{}`", f.field) };
-                        let msg = format!("operator `{}` (kind `{}`): parameter{field}: {}", op.name, spec.name, f.message);
+                        let msg =
+                            format!("operator `{}` (kind `{}`): parameter{field}: {}", op.name, spec.name, f.message);
                         if f.loc.line == 0 {
                             cx.diags.push(Diagnostic { loc: None, message: format!("--set: {msg}") });
                         } else {
@@ -756,7 +833,8 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
     // loops: trigger, membership, machine
     let mut loop_defs = Vec::new();
     for lp in &loops {
-        let members: Vec<usize> = ops.iter().enumerate().filter(|(_, o)| o.loop_name.as_deref() == Some(&lp.name)).map(|(i, _)| i).collect();
+        let members: Vec<usize> =
+            ops.iter().enumerate().filter(|(_, o)| o.loop_name.as_deref() == Some(&lp.name)).map(|(i, _)| i).collect();
         if members.is_empty() {
             cx.err(lp.loc, format!("loop `{}` has no operators (tag operators with `loop: {}`)", lp.name, lp.name));
         }
@@ -766,7 +844,14 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
         }
         if by_machine.len() > 1 {
             let parts: Vec<String> = by_machine.iter().map(|(m, os)| format!("{} on `{m}`", os.join(", "))).collect();
-            cx.err(lp.loc, format!("loop `{}` is split across machines ({}); a loop group must run on one machine", lp.name, parts.join("; ")));
+            cx.err(
+                lp.loc,
+                format!(
+                    "loop `{}` is split across machines ({}); a loop group must run on one machine",
+                    lp.name,
+                    parts.join("; ")
+                ),
+            );
         }
         if let Some((t, tloc)) = &lp.trigger {
             match ops.iter().find(|o| o.name == t.operator) {
@@ -774,7 +859,13 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                 Some(o) => {
                     if let Some(k) = reg.kind(&o.kind) {
                         if k.output(&t.port).is_none() {
-                            cx.err(*tloc, format!("loop `{}`: trigger `{t}`: operator `{}` (kind `{}`) has no output port `{}`", lp.name, o.name, k.name, t.port));
+                            cx.err(
+                                *tloc,
+                                format!(
+                                    "loop `{}`: trigger `{t}`: operator `{}` (kind `{}`) has no output port `{}`",
+                                    lp.name, o.name, k.name, t.port
+                                ),
+                            );
                         }
                     }
                     if o.loop_name.as_deref() == Some(&lp.name) {
@@ -785,7 +876,11 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
         }
         loop_defs.push(LoopDef {
             name: lp.name.clone(),
-            trigger: lp.trigger.as_ref().map(|t| t.0.clone()).unwrap_or(StreamRef { operator: String::new(), port: String::new() }),
+            trigger: lp
+                .trigger
+                .as_ref()
+                .map(|t| t.0.clone())
+                .unwrap_or(StreamRef { operator: String::new(), port: String::new() }),
             period_ns: lp.period_ns,
             deadline_ns: lp.deadline_ns,
             members,
@@ -828,12 +923,16 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
     }
 
     if clock == ClockMode::Lockstep && !ops.is_empty() {
-        let sources: Vec<&str> = ops.iter().filter(|o| reg.kind(&o.kind).is_some_and(|k| k.clock_source)).map(|o| o.name.as_str()).collect();
+        let sources: Vec<&str> =
+            ops.iter().filter(|o| reg.kind(&o.kind).is_some_and(|k| k.clock_source)).map(|o| o.name.as_str()).collect();
         let clock_loc = root.get("clock").map(|n| n.loc).unwrap_or(root.loc);
         if sources.is_empty() && cx.diags.is_empty() {
             cx.err(clock_loc, "`clock: lockstep` needs one clock-source operator (e.g. the simulator) and the graph has none; add one or use `clock: realtime`");
         } else if sources.len() > 1 {
-            cx.err(clock_loc, format!("`clock: lockstep` needs exactly one clock-source operator; found {}", sources.join(", ")));
+            cx.err(
+                clock_loc,
+                format!("`clock: lockstep` needs exactly one clock-source operator; found {}", sources.join(", ")),
+            );
         }
     }
 
@@ -887,7 +986,15 @@ fn strongly_connected(adj: &[Vec<(usize, Loc)>]) -> Vec<Vec<usize>> {
         }
     }
     let n = adj.len();
-    let mut t = T { adj, index: vec![None; n], low: vec![0; n], on: vec![false; n], stack: Vec::new(), next: 0, out: Vec::new() };
+    let mut t = T {
+        adj,
+        index: vec![None; n],
+        low: vec![0; n],
+        on: vec![false; n],
+        stack: Vec::new(),
+        next: 0,
+        out: Vec::new(),
+    };
     for v in 0..n {
         if t.index[v].is_none() {
             visit(&mut t, v);

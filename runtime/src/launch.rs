@@ -12,7 +12,9 @@ use palmflow_messages::LoopDiagnostics;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
 
-use crate::exec::{Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit, UnitReport};
+use crate::exec::{
+    Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit, UnitReport,
+};
 use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::MemoryRecorder;
@@ -111,7 +113,11 @@ fn plan_units(graph: &Graph) -> (Vec<UnitPlan>, Vec<usize>) {
                 let u = match units.iter().position(|u| u.loop_idx == Some(li)) {
                     Some(u) => u,
                     None => {
-                        units.push(UnitPlan { name: l.clone(), members: graph.loops[li].members.clone(), loop_idx: Some(li) });
+                        units.push(UnitPlan {
+                            name: l.clone(),
+                            members: graph.loops[li].members.clone(),
+                            loop_idx: Some(li),
+                        });
                         units.len() - 1
                     }
                 };
@@ -153,7 +159,10 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         Some(m) => {
             if !graph.machines.iter().any(|x| &x.name == m) {
                 let known: Vec<&str> = graph.machines.iter().map(|x| x.name.as_str()).collect();
-                return Err(LaunchError::Plan(format!("--machine {m}: the graph defines machines {}", known.join(", "))));
+                return Err(LaunchError::Plan(format!(
+                    "--machine {m}: the graph defines machines {}",
+                    known.join(", ")
+                )));
             }
             Some(m.clone())
         }
@@ -164,9 +173,11 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let n_units = plans.len();
     let clock_op = graph.operators.iter().position(|o| reg.kind(&o.kind).is_some_and(|k| k.clock_source));
     let clock_unit = clock_op.map(|i| unit_of[i]);
-    let is_local_unit: Vec<bool> = plans.iter().map(|u| u.members.iter().any(|&m| local(&graph.operators[m]))).collect();
+    let is_local_unit: Vec<bool> =
+        plans.iter().map(|u| u.members.iter().any(|&m| local(&graph.operators[m]))).collect();
     let remote_units_exist = is_local_unit.iter().any(|l| !l);
-    let mut remote_machines: Vec<String> = graph.operators.iter().filter(|o| !local(o)).map(|o| o.machine.clone()).collect();
+    let mut remote_machines: Vec<String> =
+        graph.operators.iter().filter(|o| !local(o)).map(|o| o.machine.clone()).collect();
     remote_machines.sort();
     remote_machines.dedup();
 
@@ -186,10 +197,16 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let kind = reg.kind(&op.kind).expect("validated kind");
             let wired: Vec<bool> = kind.inputs.iter().map(|d| op.inputs.iter().any(|e| e.port == d.name)).collect();
             let mut setup = Setup::new(&op.name, &graph.name, kind.inputs, kind.outputs, wired);
-            let params = op.params.take().ok_or_else(|| LaunchError::Plan(format!("operator `{}` has no parameters", op.name)))?;
+            let params = op
+                .params
+                .take()
+                .ok_or_else(|| LaunchError::Plan(format!("operator `{}` has no parameters", op.name)))?;
             let built = (kind.build)(params, &mut setup)?;
             if kind.clock_source && setup.clock_step_ns.is_none() {
-                return Err(LaunchError::Plan(format!("operator `{}` (kind `{}`) is a clock source but did not call Setup::clock_source", op.name, kind.name)));
+                return Err(LaunchError::Plan(format!(
+                    "operator `{}` (kind `{}`) is a clock source but did not call Setup::clock_source",
+                    op.name, kind.name
+                )));
             }
             member_at.insert(oi, (units.len(), members.len()));
             members.push(Member::new(&op.name, built, kind.inputs, kind.outputs, &graph.name));
@@ -216,7 +233,13 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         (false, _) => 4,
     };
     let mut remote_inputs: BTreeMap<String, RemoteInput> = BTreeMap::new();
-    let mut connect = |graph: &Graph, units: &mut Vec<Unit>, producer_op: usize, port: &str, edge: Arc<dyn crate::exec::Edge>, consumer_gu: usize, erased: Erased| {
+    let mut connect = |graph: &Graph,
+                       units: &mut Vec<Unit>,
+                       producer_op: usize,
+                       port: &str,
+                       edge: Arc<dyn crate::exec::Edge>,
+                       consumer_gu: usize,
+                       erased: Erased| {
         let sig = signals[consumer_gu].clone();
         if let Some(&(lu, m)) = member_at.get(&producer_op) {
             let kind = reg.kind(&graph.operators[producer_op].kind).expect("validated");
@@ -224,7 +247,11 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             units[lu].members[m].outs[o].local.push((edge, sig));
         } else {
             let key = format!("{}/{}/{}", graph.name, graph.operators[producer_op].name, port);
-            remote_inputs.entry(key).or_insert_with(|| RemoteInput { erased, targets: Vec::new() }).targets.push((edge, sig));
+            remote_inputs
+                .entry(key)
+                .or_insert_with(|| RemoteInput { erased, targets: Vec::new() })
+                .targets
+                .push((edge, sig));
         }
     };
     for (&oi, &(lu, m)) in &member_at.clone() {
@@ -254,11 +281,13 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let decl = kind.output(&lp.trigger.port).expect("validated");
             let edge = (decl.erased.new_edge)(cap(InputMode::Latest));
             connect(&graph, &mut units, p, &lp.trigger.port, edge.clone(), gu, decl.erased);
-            let slot = InSlot { value: (decl.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false };
+            let slot =
+                InSlot { value: (decl.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false };
             units[lu].trigger = Trigger::Inputs(vec![TriggerSrc::Own(edge, slot)]);
             units[lu].trigger_units = vec![unit_of[p]];
             units[lu].deps.push((unit_of[p], false));
-            let mut port = OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
+            let mut port =
+                OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
             port.seq = 0;
             units[lu].timing = Some(LoopTiming {
                 deadline_ns: lp.deadline_ns.unwrap_or(0),
@@ -285,7 +314,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                     Some(t) => t.clone(),
                     None => op.inputs.iter().filter(|e| e.mode != InputMode::Delayed).map(|e| e.port_index).collect(),
                 };
-                let srcs: Vec<usize> = wanted.into_iter().filter(|&i| units[lu].members[0].in_edges[i].is_some()).collect();
+                let srcs: Vec<usize> =
+                    wanted.into_iter().filter(|&i| units[lu].members[0].in_edges[i].is_some()).collect();
                 if srcs.is_empty() {
                     return Err(LaunchError::Plan(format!(
                         "operator `{}` has no wired trigger input and no period; call Setup::set_period in its kind, or wire an input",
@@ -348,7 +378,13 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 .enumerate()
                 .filter(|(_, o)| o.inputs.iter().any(|e| &e.from.operator == name && e.from.port == port))
                 .map(|(i, _)| i)
-                .chain(graph.loops.iter().filter(|l| &l.trigger.operator == name && l.trigger.port == port).flat_map(|l| l.members.clone()))
+                .chain(
+                    graph
+                        .loops
+                        .iter()
+                        .filter(|l| &l.trigger.operator == name && l.trigger.port == port)
+                        .flat_map(|l| l.members.clone()),
+                )
                 .collect()
         };
         let unit_priority: Vec<Priority> = (0..n_units)
@@ -356,7 +392,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 let rt = plans[gu].loop_idx.is_some()
                     || plans[gu].members.iter().any(|&p| {
                         let kind = reg.kind(&graph.operators[p].kind).expect("validated");
-                        kind.outputs.iter().any(|o| consumer_ops(p, o.name).iter().any(|&c| graph.operators[c].loop_name.is_some()))
+                        kind.outputs
+                            .iter()
+                            .any(|o| consumer_ops(p, o.name).iter().any(|&c| graph.operators[c].loop_name.is_some()))
                     });
                 if rt { Priority::RealTime } else { Priority::DataHigh }
             })
@@ -373,7 +411,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 let port = kind.outputs[o].name;
                 let pname = &graph.operators[oi].name;
                 let queued = graph.operators.iter().any(|c| {
-                    c.inputs.iter().any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
+                    c.inputs
+                        .iter()
+                        .any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
                 });
                 let congestion = if queued { CongestionControl::Block } else { data_cc };
                 let qos = StreamQos { priority: unit_priority[gu], congestion };
@@ -384,7 +424,12 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let prio = unit_priority[u.id];
             if let Some(t) = u.timing.as_mut() {
                 let key = t.port.stream.clone();
-                t.port.remote = Some(Box::new(ZenohSink::new(&session, &key, StreamQos { priority: prio, congestion: CongestionControl::Drop }, false)?));
+                t.port.remote = Some(Box::new(ZenohSink::new(
+                    &session,
+                    &key,
+                    StreamQos { priority: prio, congestion: CongestionControl::Drop },
+                    false,
+                )?));
             }
         }
         // remote inputs
@@ -473,7 +518,12 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             if let Some(t) = &u.timing {
                 let (_, rest) = t.port.stream.split_once('/').unwrap_or(("", ""));
                 let (lname, _) = rest.split_once('/').unwrap_or(("", ""));
-                let key = transport::stream_token(&graph.name, lname, "diagnostics", <LoopDiagnostics as palmflow_messages::Message>::NAME);
+                let key = transport::stream_token(
+                    &graph.name,
+                    lname,
+                    "diagnostics",
+                    <LoopDiagnostics as palmflow_messages::Message>::NAME,
+                );
                 keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
             }
         }
@@ -518,11 +568,20 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
     if let Some(session) = &prep.session {
         let key = transport::ready_token(&prep.graph_name, &prep.machine);
         prep.keep.push(Box::new(
-            session.liveliness().declare_token(key.clone()).wait().map_err(|e| TransportError::Declare { key, reason: e.to_string() })?,
+            session
+                .liveliness()
+                .declare_token(key.clone())
+                .wait()
+                .map_err(|e| TransportError::Declare { key, reason: e.to_string() })?,
         ));
         if !prep.remote_machines.is_empty() {
             tracing::info!("waiting for machines {:?}", prep.remote_machines);
-            transport::wait_ready(session, &prep.graph_name, &prep.remote_machines, opts.ready_timeout.unwrap_or(Duration::from_secs(60)))?;
+            transport::wait_ready(
+                session,
+                &prep.graph_name,
+                &prep.remote_machines,
+                opts.ready_timeout.unwrap_or(Duration::from_secs(60)),
+            )?;
         }
     }
     let stop = opts.stop.clone().unwrap_or_default();
@@ -555,7 +614,10 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 first_err.get_or_insert(e);
             }
             Err(_) => {
-                first_err.get_or_insert(OperatorError::Tick { operator: "?".into(), message: "a unit thread panicked".into() });
+                first_err.get_or_insert(OperatorError::Tick {
+                    operator: "?".into(),
+                    message: "a unit thread panicked".into(),
+                });
             }
         }
     }
@@ -581,7 +643,9 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
     if let (Some(rec), Some(path)) = (&prep.recorder, &opts.record) {
         let mut samples = std::mem::take(&mut *rec.samples.lock().unwrap_or_else(|e| e.into_inner()));
         samples.sort_by(|a, b| (a.log_time_ns, &a.topic, a.seq).cmp(&(b.log_time_ns, &b.topic, b.seq)));
-        crate::record::write_mcap(path, &samples, &|name| palmflow_messages::find_type(name).map(|t| (t.json_schema)()))?;
+        crate::record::write_mcap(path, &samples, &|name| {
+            palmflow_messages::find_type(name).map(|t| (t.json_schema)())
+        })?;
     }
     if let Some(e) = first_err {
         return Err(e.into());

@@ -67,6 +67,7 @@
 //! registry.add::<Damping>("damping");
 //! ```
 
+pub mod bench;
 pub mod cli;
 pub mod exec;
 pub mod graph;
@@ -83,7 +84,7 @@ pub mod transport;
 
 pub use graph::{ClockMode, Graph, Overrides, load_file};
 pub use operator::{
-    In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params,
-    PortDecl, SampleMeta, Setup, input, output,
+    In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params, PortDecl,
+    SampleMeta, Setup, input, output,
 };
 pub use registry::{KindSpec, Registry};

@@ -32,7 +32,8 @@ pub fn mermaid(graph: &Graph, reg: &Registry) -> String {
         }
         for o in graph.operators.iter().filter(|o| o.machine == m.name && o.loop_name.is_none()) {
             let clock = reg.kind(&o.kind).is_some_and(|k| k.clock_source);
-            let _ = writeln!(s, "    {0}[\"{0}<br/><i>{1}</i>{2}\"]", o.name, o.kind, if clock { " (clock)" } else { "" });
+            let _ =
+                writeln!(s, "    {0}[\"{0}<br/><i>{1}</i>{2}\"]", o.name, o.kind, if clock { " (clock)" } else { "" });
         }
         let _ = writeln!(s, "  end");
     }

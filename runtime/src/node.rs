@@ -212,10 +212,8 @@ pub fn parse_yaml(text: &str) -> Result<LNode, SyntaxError> {
     match serde_saphyr::from_str_with_options::<Spanned<RawNode>>(text, options) {
         Ok(root) => Ok(LNode { loc: Loc::of(&root), node: root.value.0 }),
         Err(e) => {
-            let loc = e
-                .location()
-                .map(|l| Loc { line: l.line() as u32, column: l.column() as u32 })
-                .unwrap_or_default();
+            let loc =
+                e.location().map(|l| Loc { line: l.line() as u32, column: l.column() as u32 }).unwrap_or_default();
             let mut message = e.without_snippet().to_string();
             // serde-saphyr appends " at line L, column C"; the location is printed in front.
             if let Some(i) = message.find(" at line ") {
@@ -327,21 +325,13 @@ impl<'de, 'a> de::Deserializer<'de> for NodeDe<'a> {
     ) -> Result<V::Value, NodeError> {
         let (loc, path) = (self.node.loc, self.path.clone());
         match &self.node.node {
-            Node::Str(s) => v
-                .visit_enum(de::value::StrDeserializer::<NodeError>::new(s))
-                .map_err(|e| e.at(loc, &path)),
-            _ => self.fail(de::Error::custom(format!(
-                "expected one of the variant names, found {}",
-                self.node.describe()
-            ))),
+            Node::Str(s) => v.visit_enum(de::value::StrDeserializer::<NodeError>::new(s)).map_err(|e| e.at(loc, &path)),
+            _ => self
+                .fail(de::Error::custom(format!("expected one of the variant names, found {}", self.node.describe()))),
         }
     }
 
-    fn deserialize_newtype_struct<V: Visitor<'de>>(
-        self,
-        _name: &'static str,
-        v: V,
-    ) -> Result<V::Value, NodeError> {
+    fn deserialize_newtype_struct<V: Visitor<'de>>(self, _name: &'static str, v: V) -> Result<V::Value, NodeError> {
         v.visit_newtype_struct(self)
     }
 

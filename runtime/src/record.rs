@@ -34,7 +34,11 @@ pub struct Recorded {
 }
 
 /// Writes samples to an MCAP file; `schemas` maps type names to JSON schemas.
-pub fn write_mcap(path: &Path, samples: &[Recorded], schemas: &dyn Fn(&str) -> Option<serde_json::Value>) -> Result<(), RecordError> {
+pub fn write_mcap(
+    path: &Path,
+    samples: &[Recorded],
+    schemas: &dyn Fn(&str) -> Option<serde_json::Value>,
+) -> Result<(), RecordError> {
     let err = |e: &dyn std::fmt::Display| RecordError { path: path.display().to_string(), reason: e.to_string() };
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
     let mut w = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(|e| err(&e))?;

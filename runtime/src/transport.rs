@@ -29,7 +29,9 @@ pub enum TransportError {
     #[error("zenoh declaration on `{key}` failed: {reason}")]
     Declare { key: String, reason: String },
     /// Peers did not show up.
-    #[error("timed out after {secs} s waiting for machines {missing:?} to come up (start `palmflow launch --machine NAME` on each)")]
+    #[error(
+        "timed out after {secs} s waiting for machines {missing:?} to come up (start `palmflow launch --machine NAME` on each)"
+    )]
     NotReady { secs: u64, missing: Vec<String> },
 }
 
@@ -74,7 +76,9 @@ pub fn open_session(cfg: &SessionConfig) -> Result<Session, TransportError> {
         let ms = (lease / 1_000_000).max(100);
         config.insert_json5("transport/link/tx/lease", &ms.to_string()).map_err(|e| cerr("lease", e))?;
         let keep_alive = 4;
-        config.insert_json5("transport/link/tx/keep_alive", &keep_alive.to_string()).map_err(|e| cerr("keep_alive", e))?;
+        config
+            .insert_json5("transport/link/tx/keep_alive", &keep_alive.to_string())
+            .map_err(|e| cerr("keep_alive", e))?;
     }
     zenoh::open(config).wait().map_err(|e| TransportError::Open(e.to_string()))
 }
@@ -106,7 +110,8 @@ impl ZenohSink {
             .express(true)
             .wait()
             .map_err(derr)?;
-        let matching = Arc::new(AtomicBool::new(publisher.matching_status().wait().map(|m| m.matching()).unwrap_or(true)));
+        let matching =
+            Arc::new(AtomicBool::new(publisher.matching_status().wait().map(|m| m.matching()).unwrap_or(true)));
         let m2 = matching.clone();
         publisher
             .matching_listener()
@@ -205,11 +210,17 @@ pub fn live_tokens(session: &Session, key_expr: &str, timeout: Duration) -> Vec<
 }
 
 /// Waits until every machine in `machines` has declared its ready token.
-pub fn wait_ready(session: &Session, graph: &str, machines: &[String], timeout: Duration) -> Result<(), TransportError> {
+pub fn wait_ready(
+    session: &Session,
+    graph: &str,
+    machines: &[String],
+    timeout: Duration,
+) -> Result<(), TransportError> {
     let start = Instant::now();
     loop {
         let live = live_tokens(session, &format!("{graph}/@pf/ready/*"), Duration::from_millis(500));
-        let missing: Vec<String> = machines.iter().filter(|m| !live.contains(&ready_token(graph, m))).cloned().collect();
+        let missing: Vec<String> =
+            machines.iter().filter(|m| !live.contains(&ready_token(graph, m))).cloned().collect();
         if missing.is_empty() {
             return Ok(());
         }

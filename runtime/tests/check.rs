@@ -62,7 +62,11 @@ fn yaml_syntax_error() {
 
 #[test]
 fn unknown_key() {
-    expect("unknown_key.yaml", &[("|colour", &["operator `src`", "unknown key `colour`", "kind, machine, loop, params, inputs"])], 1);
+    expect(
+        "unknown_key.yaml",
+        &[("|colour", &["operator `src`", "unknown key `colour`", "kind, machine, loop, params, inputs"])],
+        1,
+    );
 }
 
 #[test]
@@ -72,12 +76,20 @@ fn unknown_kind() {
 
 #[test]
 fn unknown_input_port() {
-    expect("unknown_input_port.yaml", &[("|extra", &["`sink`", "toy_sink", "no input port `extra`", "inputs are: in"])], 1);
+    expect(
+        "unknown_input_port.yaml",
+        &[("|extra", &["`sink`", "toy_sink", "no input port `extra`", "inputs are: in"])],
+        1,
+    );
 }
 
 #[test]
 fn unknown_output_port() {
-    expect("unknown_output_port.yaml", &[("|src/output", &["`sink.in`", "`src`", "no output port `output`", "outputs are: out"])], 1);
+    expect(
+        "unknown_output_port.yaml",
+        &[("|src/output", &["`sink.in`", "`src`", "no output port `output`", "outputs are: out"])],
+        1,
+    );
 }
 
 #[test]
@@ -89,14 +101,21 @@ fn input_from_missing_operator() {
 fn type_mismatch() {
     expect(
         "type_mismatch.yaml",
-        &[("state: |plant/joint_state", &["type mismatch", "`plant/joint_state` (palmflow/JointState/1)", "`ctrl.state` (palmflow/LcsState/1)"])],
+        &[(
+            "state: |plant/joint_state",
+            &["type mismatch", "`plant/joint_state` (palmflow/JointState/1)", "`ctrl.state` (palmflow/LcsState/1)"],
+        )],
         1,
     );
 }
 
 #[test]
 fn required_input_without_producer() {
-    expect("no_producer.yaml", &[("|inputs: {}", &["`ctrl`", "required input `state`", "palmflow/LcsState/1", "no producer"])], 1);
+    expect(
+        "no_producer.yaml",
+        &[("|inputs: {}", &["`ctrl`", "required input `state`", "palmflow/LcsState/1", "no producer"])],
+        1,
+    );
 }
 
 #[test]
@@ -111,12 +130,20 @@ fn cycle_without_delay() {
 
 #[test]
 fn loop_split_across_machines() {
-    expect("loop_split.yaml", &[("  |control: { trigger", &["loop `control`", "ctrl on `mpc`", "est, relay on `robot`"])], 1);
+    expect(
+        "loop_split.yaml",
+        &[("  |control: { trigger", &["loop `control`", "ctrl on `mpc`", "est, relay on `robot`"])],
+        1,
+    );
 }
 
 #[test]
 fn undefined_machine() {
-    expect("undefined_machine.yaml", &[("|moon", &["operator `sink`", "undefined machine `moon`", "defined machines: robot"])], 1);
+    expect(
+        "undefined_machine.yaml",
+        &[("|moon", &["operator `sink`", "undefined machine `moon`", "defined machines: robot"])],
+        1,
+    );
 }
 
 #[test]
@@ -126,7 +153,11 @@ fn bad_parameter_type() {
 
 #[test]
 fn bad_parameter_range() {
-    expect("bad_param_range.yaml", &[("|5.0e9", &["operator `gain`", "parameter `gain`", "must be in [-1000000, 1000000]", "5000000000"])], 1);
+    expect(
+        "bad_param_range.yaml",
+        &[("|5.0e9", &["operator `gain`", "parameter `gain`", "must be in [-1000000, 1000000]", "5000000000"])],
+        1,
+    );
 }
 
 #[test]

@@ -52,7 +52,11 @@ pub fn sink_lines(path: &Path) -> Vec<(u64, f64, f64)> {
         .lines()
         .map(|l| {
             let mut it = l.split_whitespace();
-            (it.next().unwrap().parse().unwrap(), it.next().unwrap().parse().unwrap(), it.next().unwrap().parse().unwrap())
+            (
+                it.next().unwrap().parse().unwrap(),
+                it.next().unwrap().parse().unwrap(),
+                it.next().unwrap().parse().unwrap(),
+            )
         })
         .collect()
 }
@@ -65,9 +69,11 @@ pub fn run_pipeline(extra_a: &[&str], extra_b: &[&str], sink: &Path, count: u64)
     let listen = format!("tcp/127.0.0.1:{port}");
     let count = format!("src.count={count}");
     let sink_set = format!("sink.out={}", sink.display());
-    let mut a: Vec<&str> = vec!["launch", g, "--machine", "a", "--listen", &listen, "--set", &count, "--set", &sink_set];
+    let mut a: Vec<&str> =
+        vec!["launch", g, "--machine", "a", "--listen", &listen, "--set", &count, "--set", &sink_set];
     a.extend_from_slice(extra_a);
-    let mut b: Vec<&str> = vec!["launch", g, "--machine", "b", "--connect", &listen, "--set", &count, "--set", &sink_set];
+    let mut b: Vec<&str> =
+        vec!["launch", g, "--machine", "b", "--connect", &listen, "--set", &count, "--set", &sink_set];
     b.extend_from_slice(extra_b);
     let pa = spawn(&a);
     let pb = spawn(&b);
