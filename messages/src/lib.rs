@@ -115,6 +115,7 @@ pub fn all_types() -> &'static [MessageType] {
         MessageType::of::<SimGroundTruth>(),
         MessageType::of::<OscDiagnostics>(),
         MessageType::of::<FrankaStatus>(),
+        MessageType::of::<C3Diagnostics>(),
     ];
     ALL
 }

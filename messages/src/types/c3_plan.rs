@@ -21,7 +21,8 @@ pub struct C3Plan {
     pub lambda: Vec<f64>,
     /// Contact variables per knot.
     pub n_lambda: u32,
-    /// Wall-clock solve time, s (informative; never used for decisions in lockstep).
+    /// Solve time the plan's knot shift and latency compensation used, s: the modelled delay in
+    /// lockstep graphs, the measured one in realtime graphs (`c3/diagnostics` has the wall time).
     pub solve_time_s: f64,
     /// ADMM iterations.
     pub iterations: u32,

@@ -1,5 +1,6 @@
 //! The project's message types, one module each.
 
+mod c3_diagnostics;
 mod c3_plan;
 mod ee_trajectory;
 mod franka_status;
@@ -15,6 +16,7 @@ mod target;
 mod task_status;
 mod tray_pose;
 
+pub use c3_diagnostics::C3Diagnostics;
 pub use c3_plan::C3Plan;
 pub use ee_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeTrajectory};
 pub use franka_status::FrankaStatus;

@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use crate::{C3Controller, C3Params, Scene};
-use palmflow_messages::{C3Plan, LcsState, SolveStatus as PlanStatus, Target};
+use palmflow_messages::{C3Diagnostics, C3Plan, LcsState, SolveStatus as PlanStatus, Target};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };
@@ -45,14 +45,16 @@ impl Params for C3OpParams {
     }
 }
 
-/// Ports: `state` (LcsState) and `target` (Target) in; `plan` (C3Plan) out. A failed solve
-/// publishes nothing (the loop keeps the last plan) and is counted.
+/// Ports: `state` (LcsState) and `target` (Target) in; `plan` (C3Plan) and `diagnostics`
+/// (C3Diagnostics: wall solve time, failures) out. A failed solve publishes no plan (the loop
+/// keeps the last one) and is counted.
 pub struct C3Op {
     c3: C3Controller,
     params: C3OpParams,
     state: Input<LcsState>,
     target: Input<Target>,
     plan: Output<C3Plan>,
+    diagnostics: Output<C3Diagnostics>,
     last_solve_s: f64,
     seq: u64,
     failures: u64,
@@ -68,7 +70,7 @@ impl C3Op {
 impl Operator for C3Op {
     type Params = C3OpParams;
     const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state"), input::<Target>("target")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<C3Plan>("plan")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<C3Plan>("plan"), output::<C3Diagnostics>("diagnostics")];
 
     fn new(p: C3OpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
@@ -85,6 +87,7 @@ impl Operator for C3Op {
             state,
             target: setup.input("target")?,
             plan: setup.output("plan")?,
+            diagnostics: setup.output("diagnostics")?,
             seq: 0,
             failures: 0,
         })
@@ -100,15 +103,20 @@ impl Operator for C3Op {
         let started = Instant::now();
         let result = self.c3.step(&x, &x_des, t_state_ns as f64 * 1e-9, solve_time_s);
         let wall_s = started.elapsed().as_secs_f64();
-        let plan = match result {
-            Ok(plan) if plan.status.has_plan() => plan,
-            Ok(_) | Err(_) => {
-                self.failures += 1;
-                return Ok(());
-            }
-        };
         self.last_solve_s = wall_s;
         self.seq += 1;
+        let plan = match result {
+            Ok(plan) if plan.status.has_plan() => Some(plan),
+            Ok(_) | Err(_) => None,
+        };
+        self.failures += plan.is_none() as u64;
+        let d = io.write(&self.diagnostics);
+        d.stamp_ns = t_state_ns;
+        d.seq = self.seq;
+        d.wall_solve_s = wall_s;
+        d.failures = self.failures;
+        d.status = if plan.is_some() { PlanStatus::Solved } else { PlanStatus::NumericalError };
+        let Some(plan) = plan else { return Ok(()) };
         let (nh, m) = (plan.u.ncols(), plan.lambda.nrows());
         let msg = io.write(&self.plan);
         msg.stamp_ns = t_state_ns;
@@ -131,7 +139,7 @@ impl Operator for C3Op {
             msg.lambda.extend((0..m).map(|i| plan.lambda[(i, k)]));
         }
         msg.n_lambda = m as u32;
-        msg.solve_time_s = wall_s;
+        msg.solve_time_s = solve_time_s;
         msg.iterations = self.c3.params().admm_iterations as u32;
         msg.status = PlanStatus::Solved;
         Ok(())
