@@ -40,6 +40,11 @@ operators:
     kind: osc
     loop: control
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+  report:
+    # Prints the run summary at the end (--set report.summary_json=FILE writes it as JSON);
+    # a failed task makes the launch exit non-zero.
+    kind: report
+    inputs: { status: task/status, c3: c3/diagnostics, franka: franka/status }
   franka:
     kind: franka_io
     loop: control

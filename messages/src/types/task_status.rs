@@ -18,5 +18,23 @@ pub struct TaskStatus {
     pub done: bool,
     /// Done and every target reached within its threshold.
     pub success: bool,
+    /// How the run stands.
+    pub outcome: TaskOutcome,
+}
+
+/// How a task run stands or ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub enum TaskOutcome {
+    #[default]
+    Running,
+    Success,
+    /// The tray fell (below the task's `fall_z_m`).
+    TrayFell,
+    /// The tray left the task's workspace box.
+    LeftWorkspace,
+    /// The task's time limit passed.
+    TimeLimit,
+    /// The estimated state was not finite.
+    BadState,
 }
 impl_message!(TaskStatus, "palmflow/TaskStatus/1");
