@@ -1,0 +1,89 @@
+//! The main graph, launched as a user would: `palmflow check graph.yaml`, determinism of
+//! lockstep runs of the real control stack, and `palmflow model eval` against Pinocchio values.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn palmflow(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_palmflow")).args(args).current_dir(root()).output().expect("run palmflow")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("palmflow-e2e-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(o: &Output) -> String {
+    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[test]
+fn graph_yaml_is_valid() {
+    let o = palmflow(&["check", "graph.yaml"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ok (9 operators"), "{}", text(&o));
+}
+
+/// Every recorded message, by topic, except the streams that carry wall-clock measurements.
+fn recording(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| !m.channel.topic.ends_with("c3/diagnostics"))
+        .map(|m| (m.channel.topic.clone(), m.log_time, m.data.to_vec()))
+        .collect()
+}
+
+#[test]
+fn lockstep_runs_of_the_real_graph_are_identical() {
+    let dir = tmp("determinism");
+    let run = |name: &str| {
+        let f = dir.join(name);
+        let o =
+            palmflow(&["launch", "graph.yaml", "--duration", "600ms", "--no-zenoh", "--record", f.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        recording(&f)
+    };
+    let (a, b) = (run("a.mcap"), run("b.mcap"));
+    let count = |topic: &str| a.iter().filter(|m| m.0.ends_with(topic)).count();
+    assert!(count("sim/joint_state") >= 600, "the sim ran 600 steps");
+    assert!(count("c3/plan") >= 30, "C3 planned (got {})", count("c3/plan"));
+    assert!(count("pose/tray_pose") >= 5, "the camera pipeline produced poses");
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x, y, "first difference on {} at {} ns", x.0, x.1);
+    }
+}
+
+#[test]
+fn model_eval_matches_pinocchio() {
+    let dir = tmp("model-eval");
+    let out = dir.join("out.json");
+    let data = root().join("model/tests/data");
+    let cases = data.join("panda_dynamics_public.json");
+    let o = palmflow(&[
+        "model",
+        "eval",
+        "--urdf",
+        "models/panda_arm.urdf",
+        "--cases",
+        cases.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let Ok(check) = Command::new("python3").arg(data.join("compare_dynamics.py")).arg(&cases).arg(&out).output() else {
+        eprintln!("python3 is not available: the Pinocchio comparison script was skipped");
+        return;
+    };
+    assert!(check.status.success(), "compare_dynamics.py: {}", text(&check));
+    let bad = palmflow(&["model", "eval", "--urdf", "no/such.urdf", "--cases", cases.to_str().unwrap(), "--out", "x"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no/such.urdf"), "{}", text(&bad));
+}
