@@ -1,0 +1,74 @@
+# Tray retrieval (Yang & Posa, section VII): slide the tray off the supports onto the palm, lift
+# it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
+# time; C3's and the camera pipeline's computation delays are modelled in sim time).
+#
+#   sim --image--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
+#                                        \--> task --target--> c3
+#
+# The same task split over two machines: the 1 kHz loop, the simulator and the estimators on
+# `robot`, the MPC (C3 and the task sequencer) on `mpc`. Only `machine:` lines differ from
+# ../graph.yaml. Each machine runs its share:
+#
+#   robot$ palmflow launch graphs/two_machines.yaml --machine robot
+#   mpc$   palmflow launch graphs/two_machines.yaml --machine mpc
+#
+# The Zenoh configs name the endpoints (robot listens on tcp/0.0.0.0:7447, mpc connects to it);
+# edit `connect` in deploy/zenoh/mpc.json5 to the robot machine's address, or override on the
+# command line with --listen / --connect. The lockstep clock still holds across machines: the
+# simulator waits for plans that are due, so the run is as deterministic as on one machine.
+name: tray-retrieval
+clock: lockstep
+lease: 2s
+machines:
+  robot: { zenoh: ../deploy/zenoh/robot.json5 }
+  mpc: { zenoh: ../deploy/zenoh/mpc.json5 }
+loops:
+  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order.
+  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us }
+operators:
+  sim:
+    machine: robot
+    kind: sim
+    params: { scene: models/scenes/tray_supports.yaml }
+    inputs: { torque: franka/torque_cmd, stop: task/status }
+  pose:
+    machine: robot
+    kind: pose_estimation
+    params: { latency_ms: 50 }
+    inputs: { image: sim/image }
+  state:
+    machine: robot
+    kind: state_estimation
+    loop: control
+    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+  task:
+    machine: mpc
+    kind: task
+    inputs: { state: state/lcs_state }
+  c3:
+    machine: mpc
+    kind: c3
+    params: { file: params/c3_tray.yaml, latency_ms: 10 }
+    inputs: { state: state/lcs_state, target: task/target }
+  trajectory:
+    machine: robot
+    kind: trajectory
+    loop: control
+    inputs: { plan: c3/plan, state: state/lcs_state }
+  osc:
+    machine: robot
+    kind: osc
+    loop: control
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+  report:
+    machine: robot
+    # Prints the run summary at the end (--set report.summary_json=FILE writes it as JSON);
+    # a failed task makes the launch exit non-zero.
+    kind: report
+    inputs: { status: task/status, c3: c3/diagnostics, franka: franka/status }
+  franka:
+    machine: robot
+    kind: franka_io
+    loop: control
+    params: { backend: sim }
+    inputs: { joint_state: sim/joint_state, torque: osc/torque }
