@@ -87,3 +87,49 @@ fn model_eval_matches_pinocchio() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no/such.urdf"), "{}", text(&bad));
 }
+
+/// C3 and the task on a second machine (a second process, over Zenoh on loopback) give exactly
+/// the robot-side streams of the one-process run: the lockstep clock holds across machines.
+#[test]
+fn two_machine_split_gives_the_one_machine_run() {
+    let dir = tmp("split");
+    let one = dir.join("one.mcap");
+    let o = palmflow(&["launch", "graph.yaml", "--duration", "500ms", "--no-zenoh", "--record", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let port = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap().port()
+    };
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let robot_rec = dir.join("robot.mcap");
+    let g = "graphs/two_machines.yaml";
+    let bin = env!("CARGO_BIN_EXE_palmflow");
+    let robot = Command::new(bin)
+        .args(["launch", g, "--machine", "robot", "--duration", "500ms", "--listen", &endpoint])
+        .args(["--record", robot_rec.to_str().unwrap()])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mpc = Command::new(bin)
+        .args(["launch", g, "--machine", "mpc", "--connect", &endpoint, "--listen", "tcp/127.0.0.1:0"])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (r, m) = (robot.wait_with_output().unwrap(), mpc.wait_with_output().unwrap());
+    assert!(r.status.success(), "robot: {}", text(&r));
+    assert!(m.status.success(), "mpc: {}", text(&m));
+
+    let split = recording(&robot_rec);
+    let single: Vec<_> = recording(&one).into_iter().filter(|m| split.iter().any(|s| s.0 == m.0)).collect();
+    assert!(split.iter().any(|m| m.0.ends_with("sim/joint_state")));
+    assert!(split.iter().any(|m| m.0.ends_with("trajectory/ee_trajectory")), "plans from the other machine reached the loop");
+    assert_eq!(single.len(), split.len());
+    for (x, y) in single.iter().zip(&split) {
+        assert_eq!(x, y, "first difference on {} at {} ns", x.0, x.1);
+    }
+}
