@@ -4,7 +4,7 @@
 //! Decoding never panics and never allocates more than [`MAX_PAYLOAD`] bytes for a malformed
 //! payload; every failure is a [`CodecError`] saying what was expected and what was found.
 
-use bincode::config::{self, Configuration, Fixint, LittleEndian, Limit};
+use bincode::config::{self, Configuration, Fixint, Limit, LittleEndian};
 
 use crate::{Message, schema_hash};
 
@@ -18,10 +18,7 @@ pub const MAX_PAYLOAD: usize = 64 << 20;
 type Cfg = Configuration<LittleEndian, Fixint, Limit<MAX_PAYLOAD>>;
 
 const fn cfg() -> Cfg {
-    config::standard()
-        .with_little_endian()
-        .with_fixed_int_encoding()
-        .with_limit::<MAX_PAYLOAD>()
+    config::standard().with_little_endian().with_fixed_int_encoding().with_limit::<MAX_PAYLOAD>()
 }
 
 /// Per-sample metadata carried in the header (not part of the message struct).
@@ -91,10 +88,8 @@ pub fn encode<M: Message>(msg: &M, meta: WireMeta, out: &mut Vec<u8>) -> Result<
     out.extend_from_slice(&schema_hash::<M>().to_le_bytes());
     out.extend_from_slice(&meta.seq.to_le_bytes());
     out.extend_from_slice(&meta.stamp_ns.to_le_bytes());
-    bincode::serde::encode_into_std_write(msg, out, cfg()).map_err(|e| CodecError::Encode {
-        name: M::NAME.into(),
-        reason: e.to_string(),
-    })?;
+    bincode::serde::encode_into_std_write(msg, out, cfg())
+        .map_err(|e| CodecError::Encode { name: M::NAME.into(), reason: e.to_string() })?;
     Ok(())
 }
 
@@ -130,24 +125,14 @@ pub fn decode_header(bytes: &[u8]) -> Result<(WireHeader<'_>, &[u8]), CodecError
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<(WireMeta, M), CodecError> {
     let (header, payload) = decode_header(bytes)?;
     if header.type_name != M::NAME {
-        return Err(CodecError::TypeMismatch {
-            expected: M::NAME.into(),
-            found: header.type_name.into(),
-        });
+        return Err(CodecError::TypeMismatch { expected: M::NAME.into(), found: header.type_name.into() });
     }
     let expected = schema_hash::<M>();
     if header.schema_hash != expected {
-        return Err(CodecError::SchemaMismatch {
-            name: M::NAME.into(),
-            expected,
-            found: header.schema_hash,
-        });
+        return Err(CodecError::SchemaMismatch { name: M::NAME.into(), expected, found: header.schema_hash });
     }
-    let (msg, used): (M, usize) =
-        bincode::serde::decode_from_slice(payload, cfg()).map_err(|e| CodecError::Payload {
-            name: M::NAME.into(),
-            reason: e.to_string(),
-        })?;
+    let (msg, used): (M, usize) = bincode::serde::decode_from_slice(payload, cfg())
+        .map_err(|e| CodecError::Payload { name: M::NAME.into(), reason: e.to_string() })?;
     if used != payload.len() {
         return Err(CodecError::Trailing { name: M::NAME.into(), extra: payload.len() - used });
     }

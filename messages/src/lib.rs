@@ -59,6 +59,9 @@ macro_rules! impl_message {
     };
 }
 
+/// Decodes a whole wire sample into its metadata and JSON.
+pub type DecodeJsonFn = fn(&[u8]) -> Result<(WireMeta, serde_json::Value), CodecError>;
+
 /// Type-erased description of a message type, for registries (monitors, recorders, runtime).
 #[derive(Clone, Copy)]
 pub struct MessageType {
@@ -71,7 +74,7 @@ pub struct MessageType {
     /// JSON schema (draft 2020-12) of the type, for MCAP/Foxglove.
     pub json_schema: fn() -> serde_json::Value,
     /// Decodes a whole wire sample (header + payload) of this type into JSON.
-    pub decode_json: fn(&[u8]) -> Result<(WireMeta, serde_json::Value), CodecError>,
+    pub decode_json: DecodeJsonFn,
 }
 
 impl std::fmt::Debug for MessageType {

@@ -104,13 +104,11 @@ fn garbage_never_panics() {
         s
     };
     let mut valid = Vec::new();
-    encode(&C3Plan { x: vec![[1.0; 19]; 3], n_knots: 3, ..Default::default() }, WireMeta::default(), &mut valid).unwrap();
+    encode(&C3Plan { x: vec![[1.0; 19]; 3], n_knots: 3, ..Default::default() }, WireMeta::default(), &mut valid)
+        .unwrap();
     for round in 0..3000 {
-        let mut bytes: Vec<u8> = if round % 3 == 0 {
-            (0..(next() % 200)).map(|_| next() as u8).collect()
-        } else {
-            valid.clone()
-        };
+        let mut bytes: Vec<u8> =
+            if round % 3 == 0 { (0..(next() % 200)).map(|_| next() as u8).collect() } else { valid.clone() };
         if round % 3 != 0 {
             for _ in 0..1 + next() % 4 {
                 let i = (next() as usize) % bytes.len();

@@ -5,10 +5,6 @@ mod common;
 use common::*;
 use std::time::Duration;
 
-fn run(args: &[&str]) -> std::process::Output {
-    finish(spawn(args))
-}
-
 #[test]
 fn list_echo_hz_record_from_other_processes() {
     let dir = tmpdir("monitor");
