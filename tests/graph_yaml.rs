@@ -127,7 +127,10 @@ fn two_machine_split_gives_the_one_machine_run() {
     let split = recording(&robot_rec);
     let single: Vec<_> = recording(&one).into_iter().filter(|m| split.iter().any(|s| s.0 == m.0)).collect();
     assert!(split.iter().any(|m| m.0.ends_with("sim/joint_state")));
-    assert!(split.iter().any(|m| m.0.ends_with("trajectory/ee_trajectory")), "plans from the other machine reached the loop");
+    assert!(
+        split.iter().any(|m| m.0.ends_with("trajectory/ee_trajectory")),
+        "plans from the other machine reached the loop"
+    );
     assert_eq!(single.len(), split.len());
     for (x, y) in single.iter().zip(&split) {
         assert_eq!(x, y, "first difference on {} at {} ns", x.0, x.1);

@@ -69,7 +69,13 @@
 
 // Style lints left for a later pass (nested `if`s read better than let-chains here; erased
 // fn-pointer types are spelled out where they are used once).
-#![allow(clippy::collapsible_if, clippy::type_complexity, clippy::needless_range_loop, clippy::manual_clamp, clippy::for_kv_map)]
+#![allow(
+    clippy::collapsible_if,
+    clippy::type_complexity,
+    clippy::needless_range_loop,
+    clippy::manual_clamp,
+    clippy::for_kv_map
+)]
 
 pub mod bench;
 pub mod cli;

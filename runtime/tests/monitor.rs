@@ -18,7 +18,17 @@ fn list_echo_hz_record_from_other_processes() {
     let echo = spawn(&["echo", "pipe/gain/out", "--connect", &ep, "--count", "5"]);
     let hz = spawn(&["hz", "pipe/src/out", "--connect", &ep, "--duration", "1500ms"]);
     let mcap_path = dir.join("rec.mcap");
-    let rec = spawn(&["record", "-o", mcap_path.to_str().unwrap(), "pipe/src/out", "pipe/gain/out", "--connect", &ep, "--duration", "1500ms"]);
+    let rec = spawn(&[
+        "record",
+        "-o",
+        mcap_path.to_str().unwrap(),
+        "pipe/src/out",
+        "pipe/gain/out",
+        "--connect",
+        &ep,
+        "--duration",
+        "1500ms",
+    ]);
 
     let list = finish(list);
     assert!(list.status.success(), "{}", stderr(&list));
@@ -37,7 +47,8 @@ fn list_echo_hz_record_from_other_processes() {
 
     let echo = finish(echo);
     assert!(echo.status.success(), "{}", stderr(&echo));
-    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&echo.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&echo.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 5);
     for w in lines.windows(2) {
         assert!(w[1]["seq"].as_u64().unwrap() > w[0]["seq"].as_u64().unwrap());
@@ -49,7 +60,8 @@ fn list_echo_hz_record_from_other_processes() {
 
     let hz = finish(hz);
     assert!(hz.status.success(), "{}", stderr(&hz));
-    let last: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&hz.stdout).lines().last().unwrap()).unwrap();
+    let last: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&hz.stdout).lines().last().unwrap()).unwrap();
     let rate = last["hz"].as_f64().unwrap();
     assert!((700.0..1300.0).contains(&rate), "rate {rate} Hz: {last}");
     assert!(last["min_s"].as_f64().unwrap() <= last["max_s"].as_f64().unwrap());
@@ -90,9 +102,33 @@ fn garbage_on_a_stream_is_counted_and_dropped() {
     let ep = format!("tcp/127.0.0.1:{port}");
     let g = graph("pipeline.yaml");
     let sink_set = format!("sink.out={}", sink.display());
-    let a = spawn(&["launch", g.to_str().unwrap(), "--machine", "a", "--listen", &ep, "--set", "src.count=3000", "--set", &sink_set]);
+    let a = spawn(&[
+        "launch",
+        g.to_str().unwrap(),
+        "--machine",
+        "a",
+        "--listen",
+        &ep,
+        "--set",
+        "src.count=3000",
+        "--set",
+        &sink_set,
+    ]);
     let ep_b = format!("tcp/127.0.0.1:{}", free_port());
-    let b = spawn(&["launch", g.to_str().unwrap(), "--machine", "b", "--connect", &ep, "--listen", &ep_b, "--set", "src.count=3000", "--set", &sink_set]);
+    let b = spawn(&[
+        "launch",
+        g.to_str().unwrap(),
+        "--machine",
+        "b",
+        "--connect",
+        &ep,
+        "--listen",
+        &ep_b,
+        "--set",
+        "src.count=3000",
+        "--set",
+        &sink_set,
+    ]);
     std::thread::sleep(Duration::from_millis(300));
     let session = palmflow_runtime::transport::open_session(&palmflow_runtime::transport::SessionConfig {
         connect: vec![ep.clone(), ep_b.clone()],
@@ -111,8 +147,8 @@ fn garbage_on_a_stream_is_counted_and_dropped() {
         x ^= x << 17;
         let payload: Vec<u8> = match i % 3 {
             0 => (0..(x % 64)).map(|k| (x >> (k % 8)) as u8).collect(), // random bytes
-            1 => valid[..valid.len() / 2].to_vec(),                    // truncated
-            _ => valid.clone(),                                        // wrong type
+            1 => valid[..valid.len() / 2].to_vec(),                     // truncated
+            _ => valid.clone(),                                         // wrong type
         };
         publisher.put(payload).wait().unwrap();
         sent += 1;

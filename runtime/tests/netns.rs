@@ -43,7 +43,10 @@ fn two_machines_in_network_namespaces() {
     let common = ["--set", "src.count=10000"];
     let run = |netns: &str, extra: &[&str]| {
         let mut c = Command::new("ip");
-        c.args(["netns", "exec", netns, bin(), "launch", g.to_str().unwrap()]).args(common).args(["--set", &sink_set]).args(extra);
+        c.args(["netns", "exec", netns, bin(), "launch", g.to_str().unwrap()])
+            .args(common)
+            .args(["--set", &sink_set])
+            .args(extra);
         c.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
         c.spawn().unwrap()
     };
