@@ -150,8 +150,8 @@ impl EeTrajectory {
         }
         let mut tr = Self::default();
         let xyz = |c: &[f64], i: usize| [c[3 * i], c[3 * i + 1], c[3 * i + 2]];
-        for i in 0..n {
-            tr.push(t_s[i], xyz(p, i), xyz(v, i), xyz(f, i))?;
+        for (i, &t) in t_s.iter().enumerate() {
+            tr.push(t, xyz(p, i), xyz(v, i), xyz(f, i))?;
         }
         tr.validate()?;
         Ok(tr)
