@@ -35,9 +35,7 @@ use palmflow_model::{Model, ModelError};
 use palmflow_osc::{JointState as OscJointState, Osc, OscError, OscParams, OscStatus};
 use palmflow_sim::{Sim, SimError};
 use palmflow_state_estimation::{EeKinematics, FilterParamError, TrayFilter, TrayFilterParams, lcs_state};
-use palmflow_trajectory::{
-    EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams,
-};
+use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 
 use crate::{MAX_TARGETS, Outcome, TaskParamError, TaskParams, TaskSequencer};
 
@@ -368,9 +366,8 @@ impl ClosedLoop {
     pub fn new(cfg: &ClosedLoopConfig) -> Result<Self, ClosedLoopError> {
         let text = std::fs::read_to_string(&cfg.scene_file)
             .map_err(|e| ClosedLoopError::Io { path: cfg.scene_file.clone(), message: e.to_string() })?;
-        let mut scene: palmflow_sim::scene::SceneFile = serde_saphyr::from_str(&text).map_err(|e| {
-            ClosedLoopError::Io { path: cfg.scene_file.clone(), message: format!("scene YAML: {e}") }
-        })?;
+        let mut scene: palmflow_sim::scene::SceneFile = serde_saphyr::from_str(&text)
+            .map_err(|e| ClosedLoopError::Io { path: cfg.scene_file.clone(), message: format!("scene YAML: {e}") })?;
         for (p, o) in scene.tray.position.iter_mut().zip(cfg.tray_offset_m) {
             *p += o;
         }
@@ -453,7 +450,7 @@ impl ClosedLoop {
             c3_wall_s: Vec::with_capacity(max_ticks as usize / c3_period_ticks as usize + 1),
             max_ticks,
             record_every: cfg.record_every,
-            samples: Vec::with_capacity(if cfg.record_every > 0 { max_ticks as usize / cfg.record_every + 1 } else { 0 }),
+            samples: Vec::with_capacity((max_ticks as usize).checked_div(cfg.record_every).map_or(0, |n| n + 1)),
             run: RunSummary {
                 outcome: Outcome::Running,
                 reached_at_s: vec![None; n_targets],
@@ -503,7 +500,7 @@ impl ClosedLoop {
         let js = self.franka.state();
 
         // Tray poses: capture at 10 Hz from the truth, deliver after the latency.
-        if k % self.pose_period_ticks == 0 && self.poses.len() < MAX_POSES_IN_FLIGHT {
+        if k.is_multiple_of(self.pose_period_ticks) && self.poses.len() < MAX_POSES_IN_FLIGHT {
             let pose = self.franka.sim().body_pose(self.tray_body);
             let mut p = pose.translation.vector;
             let mut q = pose.rotation;
@@ -548,7 +545,7 @@ impl ClosedLoop {
                     *r = Some(at);
                 }
             }
-            if k % self.c3_period_ticks == 0 && self.plans.len() < MAX_PLANS_IN_FLIGHT {
+            if k.is_multiple_of(self.c3_period_ticks) && self.plans.len() < MAX_PLANS_IN_FLIGHT {
                 let wall = Instant::now();
                 let res = self.c3.step(x, &out.x_des, t, self.c3_latency_s);
                 self.c3_wall_s.push(wall.elapsed().as_secs_f64());
@@ -628,13 +625,13 @@ impl ClosedLoop {
         let tilt_deg = z.z.clamp(-1.0, 1.0).acos().to_degrees();
         self.run.max_tray_tilt_deg = self.run.max_tray_tilt_deg.max(tilt_deg);
         self.tick += 1;
-        if self.record_every > 0 && k % self.record_every as u64 == 0 {
+        if self.record_every > 0 && k.is_multiple_of(self.record_every as u64) {
             let pair_force = |name: &str| sim.pair(name).map_or([0.0; 3], |p| p.force_w.into());
             let mut f_sup = [0.0; 3];
             for p in sim.contact_pairs() {
                 if p.name.starts_with("tray/") && p.name != "tray/ee_disk" && p.name != "tray/floor" {
-                    for i in 0..3 {
-                        f_sup[i] += p.force_w[i];
+                    for (f, pf) in f_sup.iter_mut().zip(p.force_w.iter()) {
+                        *f += pf;
                     }
                 }
             }
@@ -685,7 +682,7 @@ pub fn run(cfg: &ClosedLoopConfig) -> Result<(Summary, Vec<Sample>), ClosedLoopE
 /// The configuration of sweep run `seed`: `base` plus tray pose noise (1 mm, 0.01 rad) from the
 /// seed and an initial tray offset uniform in +-1 cm in x and y (drawn from the seed).
 pub fn sweep_config(base: &ClosedLoopConfig, seed: u64) -> ClosedLoopConfig {
-    let mut rng = NoiseRng::new(seed ^ 0x5EED_0FF5_E7);
+    let mut rng = NoiseRng::new(seed ^ 0x005E_ED0F_F5E7);
     let mut off = [0.0; 3];
     for o in off.iter_mut().take(2) {
         *o = 0.01 * (2.0 * rng.uniform() - 1.0);
