@@ -61,9 +61,8 @@ pub enum ClosedLoopError {
     Task(#[from] TaskParamError),
     #[error("closed loop: tray filter: {0}")]
     Filter(#[from] FilterParamError),
-    /// (`palmflow_trajectory` does not export its error type; its message is kept.)
     #[error("closed loop: trajectory: {0}")]
-    Trajectory(String),
+    Trajectory(#[from] palmflow_trajectory::PlanError),
     #[error("closed loop: reading `{path}`: {message}")]
     Io { path: PathBuf, message: String },
     #[error("closed loop: `{field}` = {value}: {rule}")]
@@ -94,9 +93,13 @@ pub struct ClosedLoopConfig {
     pub scene_file: PathBuf,
     /// Offset added to the scene's initial tray position, m (world).
     pub tray_offset_m: [f64; 3],
+    /// Replaces the scene's initial EE position (IK, disk flat), m. Default none.
+    pub ee_initial_m: Option<[f64; 3]>,
     /// Robot URDF for the estimator's FK and the OSC (the arm with the EE disk).
     pub robot_urdf: PathBuf,
     pub c3: C3Params,
+    /// The contact scene of C3's LCS (default: `Scene::from_kind(c3.scene)`).
+    pub c3_scene: Scene,
     pub task: TaskParams,
     pub osc: OscParams,
     pub trajectory: TrajectoryParams,
@@ -117,6 +120,24 @@ pub struct ClosedLoopConfig {
     pub max_sim_time_s: f64,
     /// Record a [`Sample`] every this many ticks; 0 = no time series. Default 0.
     pub record_every: usize,
+    /// After a success the loop keeps running this long (C3 keeps the last target) so the
+    /// summary can say where the tray comes to rest, s. Default 1.5.
+    pub settle_s: f64,
+}
+
+/// The OSC parameters of the tray task: [`OscParams::default`] (the paper authors' values)
+/// except the EE position gains along world x and y, `Kp = 20 1/s^2`, `Kd = 2 sqrt(20) 1/s`
+/// (z keeps 200 / 20). With the authors' lateral stiffness the PD cancels the friction force C3
+/// plans for the retrieval (its two-iteration plans hold the EE position at the workspace edge
+/// while they ask for -10 N along x): the palm pushes ~0 N tangentially and the drag stalls.
+/// With a soft lateral impedance the planned force acts and the tray slides onto the palm.
+pub fn tray_osc_params() -> OscParams {
+    let mut p = OscParams::default();
+    for i in 0..2 {
+        p.position.kp_per_s2[i] = 20.0;
+        p.position.kd_per_s[i] = 2.0 * 20.0f64.sqrt();
+    }
+    p
 }
 
 /// The repository root (this crate lives in `operators/task`).
@@ -134,10 +155,12 @@ impl ClosedLoopConfig {
         Ok(Self {
             scene_file: root.join("models/scenes/tray_supports.yaml"),
             tray_offset_m: [0.0; 3],
+            ee_initial_m: None,
             robot_urdf: root.join("models/panda_with_disk.urdf"),
+            c3_scene: Scene::from_kind(c3.scene),
             c3,
             task: TaskParams::default(),
-            osc: OscParams::default(),
+            osc: tray_osc_params(),
             trajectory: TrajectoryParams::default(),
             tray_filter: TrayFilterParams::default(),
             franka_limits: FrankaLimits::default(),
@@ -148,6 +171,7 @@ impl ClosedLoopConfig {
             pose_noise: PoseNoise::default(),
             max_sim_time_s: 25.0,
             record_every: 0,
+            settle_s: 1.5,
         })
     }
 
@@ -188,6 +212,13 @@ pub struct RunSummary {
     pub outcome: Outcome,
     /// When each target was first reached (sim time, s), per target of the task.
     pub reached_at_s: Vec<Option<f64>>,
+    /// Per target: the largest distance of the tray (ground truth) from it during its idle time
+    /// (after it was reached, before the next target was given), m. The sequencer, like the
+    /// paper's, does not check this: a tray that slides off the palm during the 3 s hold back
+    /// onto the supports "reaches" the third target at once.
+    pub max_idle_excursion_m: Vec<f64>,
+    /// Every idle excursion stayed within twice the reach threshold (the tray was held).
+    pub held_every_target: bool,
     /// Sim time at the end of the run, s.
     pub sim_time_s: f64,
     pub ticks: u64,
@@ -196,8 +227,10 @@ pub struct RunSummary {
     pub c3_failed: u64,
     /// Largest tray tilt over the run (ground truth), deg.
     pub max_tray_tilt_deg: f64,
-    /// Final tray position (ground truth), m.
+    /// Tray position (ground truth) when the outcome was decided, m.
     pub final_tray_m: [f64; 3],
+    /// After a success and `settle_s` more: where the tray came to rest (ground truth).
+    pub settled: Option<SettledTray>,
     /// Largest distance between the filter's tray estimate and the truth (after the first pose), m.
     pub max_tray_estimate_error_m: f64,
     /// Largest OSC EE position error, m.
@@ -212,6 +245,17 @@ pub struct RunSummary {
     pub franka_velocity_braked: u64,
     /// Ticks in which the trajectory generator held because plans were too old.
     pub trajectory_expired_ticks: u64,
+}
+
+/// The tray `settle_s` after a success (ground truth).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettledTray {
+    /// Position, m.
+    pub p_m: [f64; 3],
+    /// Speed of the tray frame origin, m/s.
+    pub speed_m_per_s: f64,
+    /// Tilt (angle of its z axis from world z), deg.
+    pub tilt_deg: f64,
 }
 
 /// Wall-clock measurements of a run (machine dependent; reported, never used in decisions).
@@ -233,9 +277,13 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Whether the task succeeded with every target reached.
+    /// Whether the task succeeded for real: the sequencer says [`Outcome::Success`], every target
+    /// was reached, and the tray stayed near each target during its idle time
+    /// ([`RunSummary::held_every_target`]).
     pub fn success(&self) -> bool {
-        self.run.outcome == Outcome::Success && self.run.reached_at_s.iter().all(|r| r.is_some())
+        self.run.outcome == Outcome::Success
+            && self.run.reached_at_s.iter().all(|r| r.is_some())
+            && self.run.held_every_target
     }
 }
 
@@ -246,11 +294,14 @@ impl std::fmt::Display for Summary {
             r.reached_at_s.iter().map(|t| t.map_or("-".to_string(), |t| format!("{t:.3}"))).collect();
         write!(
             f,
-            "{:?} reached [{}] s; sim {:.3} s; C3 {} solves ({} failed), wall p50 {:.2} ms p99 {:.2} ms max {:.2} ms; \
-             max tilt {:.2} deg; final tray [{:.3}, {:.3}, {:.3}]; est err max {:.1} mm; EE err max {:.1} mm; \
+            "{:?}{} reached [{}] s; idle excursion [{}] mm; sim {:.3} s; C3 {} solves ({} failed), wall p50 {:.2} ms p99 {:.2} ms max {:.2} ms; \
+             max tilt {:.2} deg; final tray [{:.3}, {:.3}, {:.3}]{}; \
+             est err max {:.1} mm; EE err max {:.1} mm; \
              OSC qp fail {}, acc clamp {}; franka torque/rate/vel {}/{}/{}; traj expired {} ticks; wall {:.2} s",
             r.outcome,
+            if r.outcome == Outcome::Success && !r.held_every_target { " (NOT HELD)" } else { "" },
             reached.join(", "),
+            r.max_idle_excursion_m.iter().map(|e| format!("{:.0}", e * 1e3)).collect::<Vec<_>>().join(", "),
             r.sim_time_s,
             r.c3_solves,
             r.c3_failed,
@@ -261,6 +312,10 @@ impl std::fmt::Display for Summary {
             r.final_tray_m[0],
             r.final_tray_m[1],
             r.final_tray_m[2],
+            r.settled.map_or(String::new(), |st| format!(
+                ", settled [{:.3}, {:.3}, {:.3}] at {:.3} m/s, tilt {:.1} deg",
+                st.p_m[0], st.p_m[1], st.p_m[2], st.speed_m_per_s, st.tilt_deg
+            )),
             r.max_tray_estimate_error_m * 1e3,
             r.max_ee_tracking_error_m * 1e3,
             r.osc_qp_failures,
@@ -355,6 +410,8 @@ pub struct ClosedLoop {
     plans: VecDeque<PendingPlan>,
     c3_wall_s: Vec<f64>,
     max_ticks: u64,
+    settle_ticks: u64,
+    excursion_limit_m: f64,
     record_every: usize,
     samples: Vec<Sample>,
     run: RunSummary,
@@ -370,6 +427,10 @@ impl ClosedLoop {
             .map_err(|e| ClosedLoopError::Io { path: cfg.scene_file.clone(), message: format!("scene YAML: {e}") })?;
         for (p, o) in scene.tray.position.iter_mut().zip(cfg.tray_offset_m) {
             *p += o;
+        }
+        if let (Some(p), Some(robot)) = (cfg.ee_initial_m, scene.robot.as_mut()) {
+            robot.initial.ee_position = Some(p);
+            robot.initial.q = None;
         }
         let base = cfg.scene_file.parent().unwrap_or(Path::new("."));
         let file = cfg.scene_file.display().to_string();
@@ -389,7 +450,7 @@ impl ClosedLoop {
         let robot = Model::from_urdf_file(&cfg.robot_urdf)?;
         let ee = EeKinematics::new(robot.clone(), &cfg.osc.ee_frame)?;
         let osc = Osc::new(robot, cfg.osc.clone())?;
-        let c3 = C3Controller::new(cfg.c3.clone(), Scene::from_kind(cfg.c3.scene))?;
+        let c3 = C3Controller::new(cfg.c3.clone(), cfg.c3_scene.clone())?;
         if cfg.c3.N + 1 > EE_TRAJECTORY_MAX_KNOTS {
             return Err(ClosedLoopError::Param {
                 field: "c3.N",
@@ -434,7 +495,7 @@ impl ClosedLoop {
             filter: TrayFilter::new(cfg.tray_filter)?,
             task,
             c3,
-            traj: TrajectoryGenerator::new(cfg.trajectory).map_err(|e| ClosedLoopError::Trajectory(e.to_string()))?,
+            traj: TrajectoryGenerator::new(cfg.trajectory)?,
             osc,
             dt_s,
             tick: 0,
@@ -449,17 +510,22 @@ impl ClosedLoop {
             plans: VecDeque::with_capacity(MAX_PLANS_IN_FLIGHT),
             c3_wall_s: Vec::with_capacity(max_ticks as usize / c3_period_ticks as usize + 1),
             max_ticks,
+            settle_ticks: ticks("settle_s", cfg.settle_s, dt_s, 0)?,
+            excursion_limit_m: 2.0 * cfg.task.threshold_m,
             record_every: cfg.record_every,
             samples: Vec::with_capacity((max_ticks as usize).checked_div(cfg.record_every).map_or(0, |n| n + 1)),
             run: RunSummary {
                 outcome: Outcome::Running,
                 reached_at_s: vec![None; n_targets],
+                max_idle_excursion_m: vec![0.0; n_targets],
+                held_every_target: false,
                 sim_time_s: 0.0,
                 ticks: 0,
                 c3_solves: 0,
                 c3_failed: 0,
                 max_tray_tilt_deg: 0.0,
                 final_tray_m: [0.0; 3],
+                settled: None,
                 max_tray_estimate_error_m: 0.0,
                 max_ee_tracking_error_m: 0.0,
                 osc_qp_failures: 0,
@@ -545,13 +611,21 @@ impl ClosedLoop {
                     *r = Some(at);
                 }
             }
+            let ph = out.phase;
+            if ph < self.run.max_idle_excursion_m.len() && !out.reached_at_s[ph].is_nan() {
+                let truth = self.franka.sim().body_pose(self.tray_body).translation.vector;
+                let d = (truth - Vector3::from(self.task.params().targets[ph].tray)).norm();
+                let e = &mut self.run.max_idle_excursion_m[ph];
+                *e = e.max(d);
+            }
             if k.is_multiple_of(self.c3_period_ticks) && self.plans.len() < MAX_PLANS_IN_FLIGHT {
                 let wall = Instant::now();
                 let res = self.c3.step(x, &out.x_des, t, self.c3_latency_s);
                 self.c3_wall_s.push(wall.elapsed().as_secs_f64());
                 self.run.c3_solves += 1;
-                match res {
-                    Ok(plan) if plan.status.has_plan() => {
+                match res.map(|p| p.status.has_plan()) {
+                    Ok(true) => {
+                        let plan = self.c3.plan();
                         let n = plan.u.ncols();
                         let mut pp = PendingPlan {
                             due_tick: k + self.c3_latency_ticks,
@@ -654,18 +728,32 @@ impl ClosedLoop {
         self.outcome
     }
 
-    /// Runs until the task ends or `max_sim_time_s`; returns the summary and the time series.
+    /// Runs until the task ends or `max_sim_time_s` (then `settle_s` more after a success);
+    /// returns the summary and the time series.
     pub fn run(mut self) -> (Summary, Vec<Sample>) {
         let wall = Instant::now();
         while self.outcome == Outcome::Running && self.tick < self.max_ticks {
             self.tick();
         }
-        let total_s = wall.elapsed().as_secs_f64();
         let mut run = self.run.clone();
         run.outcome = self.outcome;
         run.ticks = self.tick;
         run.sim_time_s = self.tick as f64 * self.dt_s;
-        run.final_tray_m = self.franka.sim().body_pose(self.tray_body).translation.vector.into();
+        run.held_every_target = run.max_idle_excursion_m.iter().all(|&e| e <= self.excursion_limit_m);
+        let tray_pose = |s: &Self| s.franka.sim().body_pose(s.tray_body);
+        run.final_tray_m = tray_pose(&self).translation.vector.into();
+        if self.outcome == Outcome::Success {
+            for _ in 0..self.settle_ticks {
+                self.tick();
+            }
+            let pose = tray_pose(&self);
+            run.settled = Some(SettledTray {
+                p_m: pose.translation.vector.into(),
+                speed_m_per_s: self.franka.sim().body_twist(self.tray_body).0.norm(),
+                tilt_deg: (pose.rotation * Vector3::z()).z.clamp(-1.0, 1.0).acos().to_degrees(),
+            });
+        }
+        let total_s = wall.elapsed().as_secs_f64();
         let mut w = self.c3_wall_s.clone();
         w.sort_by(f64::total_cmp);
         let pct = |q: f64| if w.is_empty() { 0.0 } else { w[((w.len() - 1) as f64 * q).round() as usize] };
