@@ -4,10 +4,6 @@
 #  - G and U velocity entries are 10x smaller than the position entries (0.01), as in the authors' YAML;
 #  - rho is the authors' rho_scale (G <- rho G after every ADMM iteration);
 #  - the C3+ slack weights (eta) are not in the paper (it used the MIQP); they default to lambda's.
-# Two deliberate deviations from Table III, found in closed loop against palmflow-sim
-# (operators/task closed-loop harness, `cargo test -p palmflow-task`), each marked below:
-#  - Q_v tray linear velocity 50 (Table III: 5);
-#  - q_ee_min x 0.35 (Table III: 0.4).
 scene: supports
 N: 5
 dt: 0.075
@@ -17,20 +13,14 @@ admm_iterations: 2
 gamma: 1.0
 w_Q: 50
 Q_q: [150, 150, 150, 0, 1, 1, 0, 15000, 15000, 15000]
-# Tray linear-velocity weights 50, not 5 (deviation): with 5, C3 plans growing lateral force
-# swings while it balances the tray on the palm during the 3 s hold at the second target
-# (+-4 cm tray oscillation, the tray tips off in 5 of 8 seeded runs); 50 damps them (8/8).
-Q_v: [5, 5, 15, 10, 10, 1, 50, 50, 50]
+Q_v: [5, 5, 15, 10, 10, 1, 5, 5, 5]
 w_R: 50
 R: [0.15, 0.15, 0.1]
 w_G: { q: 0.1, v: 0.01, lambda: 10, u: 0.1 }
 w_U: { q: 0.1, v: 0.01, lambda: 10, u: 3 }
 u_min: [-10, -10, 0]
 u_max: [10, 10, 30]
-# EE x lower limit 0.35, not 0.4 (deviation): the retrieval drag carries the EE past x = 0.4
-# (it pulls the tray by friction from its near edge); with 0.4 the next plans must push the EE
-# back +x at once, and that drags the tray back off the palm.
-q_ee_min: [0.35, -0.1, 0.35]
+q_ee_min: [0.4, -0.1, 0.35]
 q_ee_max: [0.6, 0.1, 0.7]
 projection: c3_plus      # miqp (the paper's exact projection) | c3_plus (closed form, fast)
 qp_backend: riccati      # riccati (fast, exact) | clarabel (oracle)

@@ -20,9 +20,20 @@
 //! the wall clock). A plan whose status is not [`palmflow_c3::SolveStatus::has_plan`] is not
 //! delivered (the trajectory keeps the previous one; it is counted).
 //!
-//! [`run`] returns a [`Summary`] (task outcome, the time each target was reached, counters, the
-//! C3 wall-time percentiles) and, if asked, a time series ([`Sample`]) for plots;
-//! [`robustness_sweep`] repeats the task over seeds of sensor noise and initial tray offset.
+//! [`run`] returns a [`Summary`] (task outcome, the time each target was reached, whether the tray
+//! was held during the idle times, where it came to rest, counters, the C3 wall-time
+//! percentiles) and, if asked, a time series ([`Sample`]) for plots; [`robustness_sweep`] repeats
+//! the task over seeds of sensor noise and initial tray offset.
+//!
+//! What it takes to succeed (measured with this harness; the defaults of
+//! [`ClosedLoopConfig::from_repo`]):
+//! - palmflow-trajectory applies each plan's *first* force at the switch (it used to keep the
+//!   previous command's force, so with 20 ms replans and 75 ms knots `u_0` was never applied) and
+//!   subtracts the EE's weight from C3's `u` (the OSC's model carries the disk already);
+//! - soft lateral OSC impedance ([`tray_osc_params`]): C3's two-iteration plans hold the EE at
+//!   the workspace edge while asking for -10 N along x; with the authors' Kp = 200 the PD cancels
+//!   that force and the drag stalls with the tray lifted and tilted on its far rim;
+//! - `params/c3_tray_tuned.yaml`: EE x limit 0.35 (not 0.4) and tray velocity weight 50 (not 5).
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -146,11 +157,12 @@ pub fn repo_root() -> PathBuf {
 }
 
 impl ClosedLoopConfig {
-    /// The paper's tray retrieval: `models/scenes/tray_supports.yaml`, `params/c3_tray.yaml`,
-    /// Table I targets, the OSC's defaults, 10 Hz tray poses 50 ms late, C3 at 50 Hz with 20 ms
-    /// latency, no noise, no offset.
+    /// The paper's tray retrieval as tuned for palmflow-sim: `models/scenes/tray_supports.yaml`,
+    /// `params/c3_tray_tuned.yaml` (Table III with two marked deviations), Table I targets,
+    /// [`tray_osc_params`] (the authors' OSC with soft lateral gains), 10 Hz tray poses 50 ms
+    /// late, C3 every 20 ms with a modelled 20 ms latency, no noise, no offset.
     pub fn from_repo(root: &Path) -> Result<Self, ClosedLoopError> {
-        let c3_file = root.join("params/c3_tray.yaml");
+        let c3_file = root.join("params/c3_tray_tuned.yaml");
         let c3 = C3Params::from_yaml_file(&c3_file)?;
         Ok(Self {
             scene_file: root.join("models/scenes/tray_supports.yaml"),

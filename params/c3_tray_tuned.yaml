@@ -1,0 +1,44 @@
+# C3 parameters of the tray retrieval task, TUNED for palmflow-sim (crate palmflow-c3, struct
+# C3Params). This is params/c3_tray.yaml (the paper's Table III, kept verbatim there and pinned by
+# palmflow-c3's tests) with the two deviations marked below; the closed-loop harness of
+# palmflow-task uses this file and succeeds with it (see operators/task/src/closed_loop.rs).
+# Source of the rest: paper Table III ("Full C3 parameters used across all tray retrieval experiments"),
+# completed from c3-dairlib-notes.md 3.3 where the table is silent:
+#  - G and U velocity entries are 10x smaller than the position entries (0.01), as in the authors' YAML;
+#  - rho is the authors' rho_scale (G <- rho G after every ADMM iteration);
+#  - the C3+ slack weights (eta) are not in the paper (it used the MIQP); they default to lambda's.
+# Two deliberate deviations from Table III, found in closed loop against palmflow-sim
+# (operators/task closed-loop harness, `cargo test -p palmflow-task`; they go with the OSC's soft
+# lateral gains of palmflow_task::closed_loop::tray_osc_params), each marked below:
+#  - Q_v tray linear velocity 50 (Table III: 5);
+#  - q_ee_min x 0.35 (Table III: 0.4).
+scene: supports
+N: 5
+dt: 0.075
+mu: [0.6, 0.6, 0.6, 0.1, 0.1, 0.1, 0.1]   # EE rim x3 (tray/EE), support points x4 (tray/supports)
+rho: 4
+admm_iterations: 2
+gamma: 1.0
+w_Q: 50
+Q_q: [150, 150, 150, 0, 1, 1, 0, 15000, 15000, 15000]
+# Tray linear-velocity weights 50, not 5 (deviation): with 5, C3 plans growing lateral force
+# swings while it balances the tray on the palm during the 3 s hold at the second target
+# (+-4 cm tray oscillation; the tray tipped off in 3 of 5 seeded runs); 50 damps them (+-1.5 cm;
+# 8 of 10 seeded sweep runs hold the tray).
+Q_v: [5, 5, 15, 10, 10, 1, 50, 50, 50]
+w_R: 50
+R: [0.15, 0.15, 0.1]
+w_G: { q: 0.1, v: 0.01, lambda: 10, u: 0.1 }
+w_U: { q: 0.1, v: 0.01, lambda: 10, u: 3 }
+u_min: [-10, -10, 0]
+u_max: [10, 10, 30]
+# EE x lower limit 0.35, not 0.4 (deviation): the retrieval drag carries the EE past x = 0.4
+# (it pulls the tray by friction from its near edge); with 0.4 the next plans must push the EE
+# back +x at once, and that drags the tray back off the palm.
+q_ee_min: [0.35, -0.1, 0.35]
+q_ee_max: [0.6, 0.1, 0.7]
+projection: c3_plus      # miqp (the paper's exact projection) | c3_plus (closed form, fast)
+qp_backend: riccati      # riccati (fast, exact) | clarabel (oracle)
+warm_start: true
+miqp: { big_m: 100000, box_bound: 100, max_nodes: 5000 }
+latency: { use_predicted_x0: true, solve_time_filter_alpha: 0.95, max_accel: 10, min_ee_speed: 0.01 }
