@@ -23,8 +23,8 @@ w_Q: 50
 Q_q: [150, 150, 150, 0, 1, 1, 0, 15000, 15000, 15000]
 # Tray linear-velocity weights 50, not 5 (deviation): with 5, C3 plans growing lateral force
 # swings while it balances the tray on the palm during the 3 s hold at the second target
-# (+-4 cm tray oscillation; the tray tipped off in 3 of 5 seeded runs); 50 damps them (+-1.5 cm;
-# 8 of 10 seeded sweep runs hold the tray).
+# (+-4 cm tray oscillation; 1 of 10 seeded sweep runs holds the tray); 50 damps them (+-1.5 cm;
+# 8 of 10 hold it).
 Q_v: [5, 5, 15, 10, 10, 1, 50, 50, 50]
 w_R: 50
 R: [0.15, 0.15, 0.1]

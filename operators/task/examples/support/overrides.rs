@@ -3,11 +3,24 @@
 //! For exploration only; the defaults are the tuned configuration.
 use palmflow_task::closed_loop::ClosedLoopConfig;
 
+fn envf_early(get: &dyn Fn(&str) -> Option<String>, k: &str) -> Option<f64> {
+    get(k).map(|v| v.parse::<f64>().unwrap())
+}
+
 pub fn apply(cfg: &mut ClosedLoopConfig) {
     apply_with(cfg, &|k: &str| std::env::var(k).ok());
 }
 
 pub fn apply_with(cfg: &mut ClosedLoopConfig, get: &dyn Fn(&str) -> Option<String>) {
+    if get("PAPER").is_some() {
+        // The untuned configuration: Table III (params/c3_tray.yaml) and the authors' OSC gains.
+        let root = palmflow_task::closed_loop::repo_root();
+        cfg.c3 = palmflow_c3::C3Params::from_yaml_file(&root.join("params/c3_tray.yaml")).unwrap();
+        cfg.osc = palmflow_osc::OscParams::default();
+    }
+    if let Some(v) = envf_early(get, "EEW") {
+        cfg.trajectory.ee_weight_n = [0.0, 0.0, -v];
+    }
     if get("C3_MIQP").is_some() {
         cfg.c3.projection = palmflow_c3::params::ProjectionKind::Miqp;
     }
