@@ -48,7 +48,8 @@ operators:
   c3:
     machine: mpc
     kind: c3
-    params: { file: params/c3_tray.yaml, latency_ms: 10 }
+    # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
+    params: { file: params/c3_tray_tuned.yaml, latency_ms: 20 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     machine: robot
@@ -59,6 +60,11 @@ operators:
     machine: robot
     kind: osc
     loop: control
+    # Soft lateral impedance so the palm can drag the tray (the authors' 200/20 on x, y cancels the
+    # force feed-forward at the workspace edge); z keeps 200/20.
+    params:
+      controller:
+        position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
   report:
     machine: robot

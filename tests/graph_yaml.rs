@@ -53,7 +53,7 @@ fn lockstep_runs_of_the_real_graph_are_identical() {
     let (a, b) = (run("a.mcap"), run("b.mcap"));
     let count = |topic: &str| a.iter().filter(|m| m.0.ends_with(topic)).count();
     assert!(count("sim/joint_state") >= 600, "the sim ran 600 steps");
-    assert!(count("c3/plan") >= 30, "C3 planned (got {})", count("c3/plan"));
+    assert!(count("c3/plan") >= 20, "C3 planned (got {})", count("c3/plan"));
     assert!(count("pose/tray_pose") >= 5, "the camera pipeline produced poses");
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(&b) {
@@ -134,5 +134,32 @@ fn two_machine_split_gives_the_one_machine_run() {
     assert_eq!(single.len(), split.len());
     for (x, y) in single.iter().zip(&split) {
         assert_eq!(x, y, "first difference on {} at {} ns", x.0, x.1);
+    }
+}
+
+/// The main job: `palmflow launch graph.yaml` retrieves, lifts and returns the tray in simulation
+/// (camera + AprilTags, C3, OSC, lockstep), reaching the three targets in order; a second run
+/// gives the identical summary.
+#[test]
+fn the_full_task_succeeds_and_is_reproducible() {
+    let dir = tmp("task");
+    let run = |name: &str| {
+        let f = dir.join(name);
+        let set = format!("report.summary_json={}", f.display());
+        let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--set", &set]);
+        assert!(o.status.success(), "the task failed: {}", text(&o));
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+        s
+    };
+    let a = run("a.json");
+    assert_eq!(a["success"], true, "{a}");
+    let reached: Vec<f64> =
+        a["reached_s"].as_array().unwrap()[..3].iter().map(|t| t.as_f64().expect("reached")).collect();
+    assert!(reached[0] < reached[1] && reached[1] < reached[2], "{reached:?}");
+    assert!(reached[1] - reached[0] >= 0.5 - 1e-6 && reached[2] - reached[1] >= 3.0 - 1e-6, "idle times: {reached:?}");
+    assert_eq!(a["c3_failures"], 0);
+    let b = run("b.json");
+    for key in ["success", "outcome", "reached_s", "sim_time_s", "c3_solves", "franka_rate_clamped"] {
+        assert_eq!(a[key], b[key], "field {key} differs between two lockstep runs");
     }
 }
