@@ -45,7 +45,9 @@ use palmflow_franka_io::{FrankaIoError, FrankaLimits, SimFranka};
 use palmflow_model::{Model, ModelError};
 use palmflow_osc::{JointState as OscJointState, Osc, OscError, OscParams, OscStatus};
 use palmflow_sim::{Sim, SimError};
-use palmflow_state_estimation::{EeKinematics, FilterParamError, TrayFilter, TrayFilterParams, lcs_state};
+use palmflow_state_estimation::{
+    EeKinematics, FilterParamError, TrayEstimate, TrayFilter, TrayFilterParams, lcs_state,
+};
 use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 
 use crate::{MAX_TARGETS, Outcome, TaskParamError, TaskParams, TaskSequencer};
@@ -205,6 +207,10 @@ pub struct Sample {
     pub p_tray: [f64; 3],
     /// Estimated tray position (filter), m (NaN before the first pose).
     pub p_tray_est: [f64; 3],
+    /// Tray frame origin velocity, m/s.
+    pub v_tray: [f64; 3],
+    /// Estimated tray velocity (filter), m/s (NaN before the first pose).
+    pub v_tray_est: [f64; 3],
     /// Tray tilt (angle of its z axis from world z), deg.
     pub tray_tilt_deg: f64,
     /// Tray target of the current phase, m.
@@ -428,6 +434,8 @@ pub struct ClosedLoop {
     samples: Vec<Sample>,
     run: RunSummary,
     outcome: Outcome,
+    /// The filter's estimate in the last tick (at that tick's time).
+    tray_estimate: Option<TrayEstimate>,
 }
 
 impl ClosedLoop {
@@ -548,6 +556,7 @@ impl ClosedLoop {
                 trajectory_expired_ticks: 0,
             },
             outcome: Outcome::Running,
+            tray_estimate: None,
         })
     }
 
@@ -569,6 +578,31 @@ impl ClosedLoop {
     /// The C3 controller (its last plan, LCS).
     pub fn c3(&self) -> &C3Controller {
         &self.c3
+    }
+
+    /// The task sequencer (phase, when each target was reached).
+    pub fn task(&self) -> &TaskSequencer {
+        &self.task
+    }
+
+    /// The sim's control period (one tick), s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Ground truth of the tray now: world pose of its frame, and the world velocity of the frame
+    /// origin (m/s), the quantities the filter estimates (`p`, `v` of [`TrayEstimate`]). Read it
+    /// before a [`Self::tick`] to compare with that tick's [`Self::tray_estimate`].
+    pub fn tray_truth(&self) -> (nalgebra::Isometry3<f64>, Vector3<f64>) {
+        let sim = self.franka.sim();
+        (sim.body_pose(self.tray_body), sim.body_twist(self.tray_body).0)
+    }
+
+    /// The state estimator's tray estimate of the last tick, at that tick's time
+    /// (`time_s() - dt_s()` after the tick): the tray part of the state C3 and the sequencer saw.
+    /// `None` before the first pose was delivered (and before the first tick).
+    pub fn tray_estimate(&self) -> Option<&TrayEstimate> {
+        self.tray_estimate.as_ref()
     }
 
     /// One 1 kHz tick; returns the task outcome after it.
@@ -608,6 +642,7 @@ impl ClosedLoop {
         // State estimation.
         let ee = self.ee.compute(&js.q, &js.v).expect("the sim's joint state has 7 finite entries");
         let tray = self.filter.estimate(t);
+        self.tray_estimate = tray;
         let x = tray.map(|tr| lcs_state(&ee.p, &ee.v, &tr));
         if let Some(tr) = tray {
             let truth = self.franka.sim().body_pose(self.tray_body).translation.vector;
@@ -723,12 +758,15 @@ impl ClosedLoop {
             }
             let spec = self.task.params().targets[self.task.output().phase.min(self.task.params().targets.len() - 1)];
             let est = tray.map_or([f64::NAN; 3], |e| e.p.into());
+            let v_est = tray.map_or([f64::NAN; 3], |e| e.v.into());
             self.samples.push(Sample {
                 t_s: t,
                 p_ee: ee.p,
                 p_ee_des: d.p_des_w_ee,
                 p_tray: pose.translation.vector.into(),
                 p_tray_est: est,
+                v_tray: sim.body_twist(self.tray_body).0.into(),
+                v_tray_est: v_est,
                 tray_tilt_deg: tilt_deg,
                 tray_target: spec.tray,
                 phase: self.task.output().phase,
@@ -820,13 +858,13 @@ pub fn write_csv(samples: &[Sample], out: &mut impl std::io::Write) -> std::io::
         out,
         "t,ee_x,ee_y,ee_z,ee_des_x,ee_des_y,ee_des_z,tray_x,tray_y,tray_z,tray_est_x,tray_est_y,tray_est_z,\
          tilt_deg,target_x,target_y,target_z,phase,f_des_x,f_des_y,f_des_z,f_palm_x,f_palm_y,f_palm_z,\
-         f_sup_x,f_sup_y,f_sup_z"
+         f_sup_x,f_sup_y,f_sup_z,tray_vx,tray_vy,tray_vz,tray_est_vx,tray_est_vy,tray_est_vz"
     )?;
     for s in samples {
         let v3 = |a: [f64; 3]| format!("{:.6},{:.6},{:.6}", a[0], a[1], a[2]);
         writeln!(
             out,
-            "{:.3},{},{},{},{},{:.4},{},{},{},{},{}",
+            "{:.3},{},{},{},{},{:.4},{},{},{},{},{},{},{}",
             s.t_s,
             v3(s.p_ee),
             v3(s.p_ee_des),
@@ -837,7 +875,9 @@ pub fn write_csv(samples: &[Sample], out: &mut impl std::io::Write) -> std::io::
             s.phase,
             v3(s.f_des),
             v3(s.f_palm),
-            v3(s.f_supports)
+            v3(s.f_supports),
+            v3(s.v_tray),
+            v3(s.v_tray_est)
         )?;
     }
     Ok(())
