@@ -133,11 +133,42 @@ fn payload() -> Vec<u8> {
     buf
 }
 
-/// Echo peer (child process): zenoh `pfbench/ping` -> `pfbench/pong`, and a TCP echo on the
-/// endpoint's port + 1.
-fn echo_peer(endpoint: &str) -> ExitCode {
+/// A QoS of the Zenoh hop benchmark (both directions use it).
+struct HopQos {
+    name: &'static str,
+    priority: Priority,
+    congestion: CongestionControl,
+    express: bool,
+}
+
+const QOS: [HopQos; 2] = [
+    HopQos {
+        name: "express_realtime_drop",
+        priority: Priority::RealTime,
+        congestion: CongestionControl::Drop,
+        express: true,
+    },
+    HopQos { name: "zenoh_default", priority: Priority::Data, congestion: CongestionControl::Drop, express: false },
+];
+
+/// Zenoh session settings of the hop benchmark (both processes use them): (name, config keys).
+const SETUPS: [(&str, &[(&str, &str)]); 2] =
+    [("default_config", &[]), ("batching_off", &[("transport/link/tx/queue/batching/enabled", "false")])];
+
+fn setup_keys(name: &str) -> Vec<(String, String)> {
+    SETUPS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, keys)| keys.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect())
+        .unwrap_or_default()
+}
+
+/// Echo peer (child process): for every QoS, zenoh `pfbench/ping/<qos>` -> `pfbench/pong/<qos>`
+/// answered from the subscriber callback (no thread hop), and a TCP echo on the endpoint's port + 1.
+fn echo_peer(endpoint: &str, setup: &str) -> ExitCode {
     let session = match crate::transport::open_session(&crate::transport::SessionConfig {
         listen: vec![endpoint.into()],
+        extra: setup_keys(setup),
         ..Default::default()
     }) {
         Ok(s) => s,
@@ -148,28 +179,28 @@ fn echo_peer(endpoint: &str) -> ExitCode {
     };
     let port: u16 = endpoint.rsplit(':').next().and_then(|p| p.parse().ok()).unwrap_or(7447);
     let Ok(listener) = TcpListener::bind(("127.0.0.1", port + 1)) else { return ExitCode::FAILURE };
-    let Ok(pong) = session
-        .declare_publisher("pfbench/pong")
-        .priority(Priority::RealTime)
-        .congestion_control(CongestionControl::Drop)
-        .express(true)
-        .wait()
-    else {
-        return ExitCode::FAILURE;
-    };
-    let (tx, rx) = mpsc::channel::<Vec<u8>>();
-    let tx = std::sync::Mutex::new(tx);
-    let _sub = session
-        .declare_subscriber("pfbench/ping")
-        .callback(move |s| {
-            let _ = tx.lock().map(|t| t.send(s.payload().to_bytes().into_owned()));
-        })
-        .wait();
-    std::thread::spawn(move || {
-        while let Ok(b) = rx.recv() {
-            let _ = pong.put(b).wait();
-        }
-    });
+    let mut subs = Vec::new();
+    for q in &QOS {
+        let Ok(pong) = session
+            .declare_publisher(format!("pfbench/pong/{}", q.name))
+            .priority(q.priority)
+            .congestion_control(q.congestion)
+            .express(q.express)
+            .wait()
+        else {
+            return ExitCode::FAILURE;
+        };
+        let Ok(sub) = session
+            .declare_subscriber(format!("pfbench/ping/{}", q.name))
+            .callback(move |s| {
+                let _ = pong.put(s.payload().clone()).wait();
+            })
+            .wait()
+        else {
+            return ExitCode::FAILURE;
+        };
+        subs.push(sub);
+    }
     println!("ready");
     let _ = std::io::stdout().flush();
     if let Ok((mut sock, _)) = listener.accept() {
@@ -182,17 +213,34 @@ fn echo_peer(endpoint: &str) -> ExitCode {
         }
     }
     std::thread::sleep(Duration::from_secs(600));
+    drop(subs);
     ExitCode::SUCCESS
 }
 
-/// Round trips (/2) over Zenoh and raw TCP to a child echo process, one send per ms.
-pub fn cross_process(n: usize) -> Result<(Pcts, Pcts), String> {
+/// Zenoh hops of one session setup and one QoS, and the raw TCP hop measured beside them.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct HopRun {
+    /// Session settings (`default_config`, `batching_off`).
+    pub setup: String,
+    /// QoS of both directions.
+    pub qos: String,
+    /// Zenoh hop (round trip / 2; the time is taken in the subscriber callback).
+    pub zenoh: Pcts,
+    /// Raw TCP hop of the same payload, same processes, measured right after.
+    pub raw_tcp: Pcts,
+    /// zenoh.p50 / raw_tcp.p50.
+    pub ratio_p50: f64,
+}
+
+/// Round trips (/2) over Zenoh (every QoS) and raw TCP to a child echo process that uses session
+/// settings `setup`, one send per ms (real gaps).
+pub fn cross_process(n: usize, setup: &str) -> Result<Vec<HopRun>, String> {
     let port =
         TcpListener::bind("127.0.0.1:0").map_err(|e| e.to_string())?.local_addr().map_err(|e| e.to_string())?.port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut child = std::process::Command::new(exe)
-        .args(["bench", "transport", "--echo-peer", &endpoint])
+        .args(["bench", "transport", "--echo-peer", &endpoint, "--echo-setup", setup])
         .stdout(std::process::Stdio::piped())
         .spawn()
         .map_err(|e| e.to_string())?;
@@ -203,49 +251,55 @@ pub fn cross_process(n: usize) -> Result<(Pcts, Pcts), String> {
     let result = (|| {
         let session = crate::transport::open_session(&crate::transport::SessionConfig {
             connect: vec![endpoint.clone()],
+            extra: setup_keys(setup),
             ..Default::default()
         })
         .map_err(|e| e.to_string())?;
-        let ping = session
-            .declare_publisher("pfbench/ping")
-            .priority(Priority::RealTime)
-            .congestion_control(CongestionControl::Drop)
-            .express(true)
-            .wait()
-            .map_err(|e| e.to_string())?;
-        let (tx, rx) = mpsc::channel::<Instant>();
-        let tx = std::sync::Mutex::new(tx);
-        let _sub = session
-            .declare_subscriber("pfbench/pong")
-            .callback(move |_| {
-                let _ = tx.lock().map(|t| t.send(Instant::now()));
-            })
-            .wait()
-            .map_err(|e| e.to_string())?;
-        let t0 = Instant::now();
-        while !ping.matching_status().wait().map(|m| m.matching()).unwrap_or(false) {
-            if t0.elapsed() > Duration::from_secs(10) {
-                return Err("the echo peer did not subscribe within 10 s".to_string());
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        std::thread::sleep(Duration::from_millis(200));
         let bytes = payload();
-        let mut zen = Vec::new();
-        for i in 0..n + 50 {
-            std::thread::sleep(Duration::from_millis(1));
-            let t = Instant::now();
-            ping.put(bytes.clone()).wait().map_err(|e| e.to_string())?;
-            if let Ok(back) = rx.recv_timeout(Duration::from_millis(500)) {
-                if i >= 50 {
-                    zen.push((back - t).as_nanos() as u64 / 2);
+        let mut zen_runs = Vec::new();
+        for q in &QOS {
+            let ping = session
+                .declare_publisher(format!("pfbench/ping/{}", q.name))
+                .priority(q.priority)
+                .congestion_control(q.congestion)
+                .express(q.express)
+                .wait()
+                .map_err(|e| e.to_string())?;
+            let (tx, rx) = mpsc::channel::<Instant>();
+            let tx = std::sync::Mutex::new(tx);
+            let _sub = session
+                .declare_subscriber(format!("pfbench/pong/{}", q.name))
+                .callback(move |_| {
+                    let now = Instant::now();
+                    let _ = tx.lock().map(|t| t.send(now));
+                })
+                .wait()
+                .map_err(|e| e.to_string())?;
+            let t0 = Instant::now();
+            while !ping.matching_status().wait().map(|m| m.matching()).unwrap_or(false) {
+                if t0.elapsed() > Duration::from_secs(10) {
+                    return Err("the echo peer did not subscribe within 10 s".to_string());
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            std::thread::sleep(Duration::from_millis(200));
+            let mut zen = Vec::with_capacity(n);
+            for i in 0..n + 50 {
+                std::thread::sleep(Duration::from_millis(1));
+                let t = Instant::now();
+                ping.put(bytes.clone()).wait().map_err(|e| e.to_string())?;
+                if let Ok(back) = rx.recv_timeout(Duration::from_millis(500)) {
+                    if i >= 50 {
+                        zen.push((back - t).as_nanos() as u64 / 2);
+                    }
                 }
             }
+            zen_runs.push((q.name, pcts(zen)));
         }
         let mut sock = TcpStream::connect(("127.0.0.1", port + 1)).map_err(|e| e.to_string())?;
         sock.set_nodelay(true).map_err(|e| e.to_string())?;
         let mut back = vec![0u8; bytes.len()];
-        let mut tcp = Vec::new();
+        let mut tcp = Vec::with_capacity(n);
         for i in 0..n + 50 {
             std::thread::sleep(Duration::from_millis(1));
             let t = Instant::now();
@@ -255,8 +309,18 @@ pub fn cross_process(n: usize) -> Result<(Pcts, Pcts), String> {
                 tcp.push(t.elapsed().as_nanos() as u64 / 2);
             }
         }
+        let raw_tcp = pcts(tcp);
         let _ = session.close().wait();
-        Ok((pcts(zen), pcts(tcp)))
+        Ok(zen_runs
+            .into_iter()
+            .map(|(q, zenoh)| HopRun {
+                setup: setup.into(),
+                qos: q.into(),
+                zenoh,
+                raw_tcp,
+                ratio_p50: zenoh.p50_us / raw_tcp.p50_us.max(1e-3),
+            })
+            .collect())
     })();
     let _ = child.kill();
     let _ = child.wait();
@@ -264,9 +328,9 @@ pub fn cross_process(n: usize) -> Result<(Pcts, Pcts), String> {
 }
 
 /// The CLI entry.
-pub fn transport_cli(json: bool, samples: usize, echo: Option<String>) -> ExitCode {
+pub fn transport_cli(json: bool, samples: usize, echo: Option<String>, echo_setup: &str) -> ExitCode {
     if let Some(ep) = echo {
-        return echo_peer(&ep);
+        return echo_peer(&ep, echo_setup);
     }
     let same = in_process_same_thread(samples * 10);
     tracing::info!("in-process same-thread hop done");
@@ -280,21 +344,23 @@ pub fn transport_cli(json: bool, samples: usize, echo: Option<String>) -> ExitCo
         }
     };
     tracing::info!("loop tick done");
-    let (zen, tcp) = match cross_process(samples) {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("cross-process bench failed: {e}");
-            return ExitCode::FAILURE;
+    let mut hops = Vec::new();
+    for (setup, _) in &SETUPS {
+        match cross_process(samples, setup) {
+            Ok(x) => hops.extend(x),
+            Err(e) => {
+                eprintln!("cross-process bench ({setup}) failed: {e}");
+                return ExitCode::FAILURE;
+            }
         }
-    };
+        tracing::info!("cross-process hops ({setup}) done");
+    }
     let report = serde_json::json!({
         "payload_bytes": payload().len(),
         "in_process_hop_same_thread": same,
         "in_process_hop_cross_thread_1khz": cross,
         "loop_tick_4_trivial_ops": tick,
-        "zenoh_hop_1khz_rtt_half": zen,
-        "raw_tcp_hop_1khz_rtt_half": tcp,
-        "zenoh_qos": "express, Priority::RealTime, CongestionControl::Drop",
+        "cross_process_hops_1khz_rtt_half": hops,
     });
     if json {
         println!("{report}");

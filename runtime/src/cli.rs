@@ -91,6 +91,9 @@ enum BenchWhat {
         /// (internal) run as the echo peer of the Zenoh hop, listening on this endpoint.
         #[arg(long, hide = true)]
         echo_peer: Option<String>,
+        /// (internal) the echo peer's session settings.
+        #[arg(long, hide = true, default_value = "default_config")]
+        echo_setup: String,
     },
 }
 
@@ -149,9 +152,42 @@ struct LaunchArgs {
     /// No Zenoh session at all (in-process only; needs the whole graph in this process).
     #[arg(long)]
     no_zenoh: bool,
-    /// Record every stream produced by this process to an MCAP file (sorted by graph time).
+    /// Record every stream produced by this process to this MCAP file (sorted by graph time;
+    /// default: `recording.mcap` in the run folder).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Run folder: the summary, the recording and the operators' reports. Default for lockstep
+    /// graphs: `runs/<graph>-<UTC date-time>` (realtime graphs: none unless given).
+    #[arg(long, conflicts_with = "no_run_dir")]
+    run_dir: Option<PathBuf>,
+    /// No run folder (and no recording unless `--record`).
+    #[arg(long)]
+    no_run_dir: bool,
+    /// Write the run summary as JSON to this file (also `summary.json` in the run folder).
+    #[arg(long)]
+    summary_json: Option<PathBuf>,
+}
+
+/// `runs/<graph>-<UTC yyyymmdd-hhmmss>[-<machine>]`.
+pub fn default_run_dir(graph: &str, machine: Option<&str>) -> PathBuf {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // civil date from days since 1970-01-01 (H. Hinnant's algorithm)
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    let mut name = format!("{graph}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem / 60 % 60, rem % 60);
+    if let Some(m) = machine {
+        name.push('-');
+        name.push_str(m);
+    }
+    PathBuf::from("runs").join(name)
 }
 
 /// Runs the CLI with `registry`. `extra` handles subcommands the runtime does not know (given
@@ -235,9 +271,9 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
                 Err(e) => fail(e),
             }
         }),
-        Command::Bench { what: BenchWhat::Transport { json, samples, echo_peer } } => {
+        Command::Bench { what: BenchWhat::Transport { json, samples, echo_peer, echo_setup } } => {
             init_logging();
-            crate::bench::transport_cli(json, samples, echo_peer)
+            crate::bench::transport_cli(json, samples, echo_peer, &echo_setup)
         }
         Command::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
@@ -312,6 +348,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
             listen: args.listen.clone(),
             connect: args.connect.clone(),
             lease_ns: graph.lease_ns,
+            ..Default::default()
         };
         if cfg.file.is_none() && cfg.listen.is_empty() && cfg.connect.is_empty() {
             // one machine, no configuration: listen on loopback so monitors can attach
@@ -327,17 +364,36 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
         }
         Some(cfg)
     };
+    let run_dir = match (&args.run_dir, args.no_run_dir, graph.clock) {
+        (Some(d), _, _) => Some(d.clone()),
+        (None, false, crate::ClockMode::Lockstep) => Some(default_run_dir(&graph.name, args.machine.as_deref())),
+        _ => None,
+    };
     let opts = crate::launch::LaunchOptions {
         machine: args.machine.clone(),
         duration_ns: args.duration,
         session,
         record: args.record.clone(),
+        run_dir: run_dir.clone(),
+        summary_json: args.summary_json.clone(),
         stop: Some(stop_on_signal()),
         ready_timeout: None,
     };
-    match crate::launch::launch(graph, reg, &opts) {
+    let result = crate::launch::launch(graph, reg, &opts);
+    if let Some(d) = &run_dir {
+        eprintln!("palmflow: run folder {}", d.display());
+    }
+    match result {
         Ok(report) => {
-            eprintln!("palmflow: summary {}", serde_json::to_string(&report).unwrap_or_default());
+            for u in report.units.iter().filter(|u| u.cycles.is_some()) {
+                eprintln!(
+                    "palmflow: loop `{}`: {} cycles, {} deadline misses, longest {:.0} us",
+                    u.name,
+                    u.cycles.unwrap_or(0),
+                    u.deadline_misses.unwrap_or(0),
+                    u.max_cycle_ns.unwrap_or(0) as f64 * 1e-3
+                );
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -466,8 +466,9 @@ impl Unit {
         }
     }
 
-    /// The unit's thread body.
-    pub(crate) fn run(mut self, ctx: &RunCtx) -> Result<UnitReport, OperatorError> {
+    /// The unit's thread body. Returns the unit's report, how it ended, and its operators (for
+    /// their end-of-run [`crate::Operator::report`]).
+    pub(crate) fn run(mut self, ctx: &RunCtx) -> UnitEnd {
         let r =
             self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
         ctx.promises.raise(self.id, u64::MAX);
@@ -475,7 +476,7 @@ impl Unit {
         if r.is_err() {
             ctx.stop.store(true, Ordering::Release);
         }
-        r.map(|()| UnitReport {
+        let report = UnitReport {
             name: self.name.clone(),
             overflowed: self
                 .members
@@ -483,7 +484,9 @@ impl Unit {
                 .flat_map(|m| m.in_edges.iter().flatten().map(|(e, _)| e.overflowed()))
                 .sum(),
             loop_diag: self.timing.as_ref().map(|t| t.diag.clone()),
-        })
+        };
+        let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();
+        UnitEnd { report, result: r, ops }
     }
 
     fn run_lockstep(&mut self, ctx: &RunCtx) -> Result<(), OperatorError> {
@@ -568,6 +571,13 @@ impl Unit {
             },
         }
     }
+}
+
+/// How a unit ended.
+pub(crate) struct UnitEnd {
+    pub(crate) report: UnitReport,
+    pub(crate) result: Result<(), OperatorError>,
+    pub(crate) ops: Vec<(String, Box<dyn DynOperator>)>,
 }
 
 /// What a unit reports when it ends.

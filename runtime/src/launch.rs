@@ -12,9 +12,7 @@ use palmflow_messages::LoopDiagnostics;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
 
-use crate::exec::{
-    Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit, UnitReport,
-};
+use crate::exec::{Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit};
 use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::MemoryRecorder;
@@ -49,6 +47,11 @@ pub struct LaunchOptions {
     pub session: Option<SessionConfig>,
     /// Record every stream produced here to this MCAP file (sorted, deterministic).
     pub record: Option<PathBuf>,
+    /// Run folder: `summary.json`, `recording.mcap` (unless `record` names another file) and what
+    /// operators write at the end ([`crate::Operator::report`]). Created if missing.
+    pub run_dir: Option<PathBuf>,
+    /// Also write the run summary (the `summary.json` of the run folder) here.
+    pub summary_json: Option<PathBuf>,
     /// Set to stop the graph from outside.
     pub stop: Option<Arc<AtomicBool>>,
     /// How long to wait for the other machines (default 60 s).
@@ -70,9 +73,24 @@ pub struct StreamReport {
     pub reordered: u64,
 }
 
-/// What a finished launch reports.
+impl LaunchOptions {
+    /// Where the recording goes: `record`, else `<run_dir>/recording.mcap`.
+    pub fn record_path(&self) -> Option<PathBuf> {
+        self.record.clone().or_else(|| self.run_dir.as_ref().map(|d| d.join("recording.mcap")))
+    }
+}
+
+/// What a finished launch reports (the run summary, `summary.json`).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LaunchReport {
+    /// Graph name.
+    pub graph: String,
+    /// Machine this process ran (`all`: the whole graph).
+    pub machine: String,
+    /// The first error that ended the run (None: it ended normally).
+    pub error: Option<String>,
+    /// What operators reported at the end ([`crate::Operator::report`]), by operator name.
+    pub operators: BTreeMap<String, serde_json::Value>,
     /// Units that ran here.
     pub units: Vec<UnitSummary>,
     /// Streams received from other processes.
@@ -350,7 +368,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let promises = Arc::new(promises);
 
     // 5. recorder
-    let recorder = opts.record.as_ref().map(|_| Arc::new(MemoryRecorder::default()));
+    let recorder = opts.record_path().map(|_| Arc::new(MemoryRecorder::default()));
     if let Some(rec) = &recorder {
         for (&oi, &(lu, m)) in &member_at {
             let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
@@ -603,15 +621,17 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,
         );
     }
-    let mut reports: Vec<UnitReport> = Vec::new();
+    let mut ends = Vec::new();
     let shutting = prep.shutting_down.clone();
     let mut first_err = None;
     for h in handles {
         match h.join() {
-            Ok(Ok(r)) => reports.push(r),
-            Ok(Err(e)) => {
-                tracing::error!("{e}");
-                first_err.get_or_insert(e);
+            Ok(end) => {
+                if let Err(e) = &end.result {
+                    tracing::error!("{e}");
+                    first_err.get_or_insert(e.clone());
+                }
+                ends.push(end);
             }
             Err(_) => {
                 first_err.get_or_insert(OperatorError::Tick {
@@ -640,30 +660,64 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
     if let Some(s) = prep.session.take() {
         let _ = s.close().wait();
     }
-    if let (Some(rec), Some(path)) = (&prep.recorder, &opts.record) {
+    if let Some(dir) = &opts.run_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| LaunchError::Plan(format!("cannot create the run folder {}: {e}", dir.display())))?;
+    }
+    if let (Some(rec), Some(path)) = (&prep.recorder, opts.record_path()) {
         let mut samples = std::mem::take(&mut *rec.samples.lock().unwrap_or_else(|e| e.into_inner()));
         samples.sort_by(|a, b| (a.log_time_ns, &a.topic, a.seq).cmp(&(b.log_time_ns, &b.topic, b.seq)));
-        crate::record::write_mcap(path, &samples, &|name| {
+        crate::record::write_mcap(&path, &samples, &|name| {
             palmflow_messages::find_type(name).map(|t| (t.json_schema)())
         })?;
     }
-    if let Some(e) = first_err {
-        return Err(e.into());
-    }
-    Ok(LaunchReport {
-        units: reports
-            .into_iter()
-            .map(|r| UnitSummary {
-                name: r.name,
+    let units: Vec<UnitSummary> = ends
+        .iter()
+        .map(|e| {
+            let r = &e.report;
+            UnitSummary {
+                name: r.name.clone(),
                 overflowed: r.overflowed,
                 cycles: r.loop_diag.as_ref().map(|d| d.cycles),
                 deadline_misses: r.loop_diag.as_ref().map(|d| d.deadline_misses),
                 max_cycle_ns: r.loop_diag.as_ref().map(|d| d.max_cycle_ns),
-            })
-            .collect(),
+            }
+        })
+        .collect();
+    let error = first_err.as_ref().map(|e| e.to_string());
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut operators = BTreeMap::new();
+    let run_end = crate::operator::RunEnd {
+        graph: &prep.graph_name,
+        machine: &prep.machine,
+        run_dir: opts.run_dir.as_deref(),
+        wall_s,
+        units: &units,
+        error: error.as_deref(),
+    };
+    for (name, op) in ends.iter_mut().flat_map(|e| e.ops.iter_mut()) {
+        if let Some(v) = op.report(&run_end) {
+            operators.insert(name.clone(), v);
+        }
+    }
+    let report = LaunchReport {
+        graph: prep.graph_name.clone(),
+        machine: prep.machine.clone(),
+        error,
+        operators,
+        units,
         streams,
-        wall_s: started.elapsed().as_secs_f64(),
-    })
+        wall_s,
+    };
+    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+    for path in opts.run_dir.iter().map(|d| d.join("summary.json")).chain(opts.summary_json.clone()) {
+        std::fs::write(&path, &text)
+            .map_err(|e| LaunchError::Plan(format!("cannot write the run summary {}: {e}", path.display())))?;
+    }
+    match first_err {
+        Some(e) => Err(e.into()),
+        None => Ok(report),
+    }
 }
 
 /// Prepares and runs.

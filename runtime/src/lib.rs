@@ -95,6 +95,6 @@ pub mod transport;
 pub use graph::{ClockMode, Graph, Overrides, load_file};
 pub use operator::{
     In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params, PortDecl,
-    SampleMeta, Setup, input, output,
+    RunEnd, SampleMeta, Setup, input, output,
 };
 pub use registry::{KindSpec, Registry};

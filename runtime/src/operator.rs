@@ -112,7 +112,7 @@ impl<M> Clone for Output<M> {
 impl<M> Copy for Output<M> {}
 
 /// An operator's failure (bad configuration found at construction, or a failed tick).
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum OperatorError {
     /// A port name or type used in code differs from the kind's declaration (a bug in the kind).
     #[error("operator `{operator}`: {message}")]
@@ -220,6 +220,30 @@ pub trait Operator: Send + Sized + 'static {
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     /// Called once after the last tick.
     fn stop(&mut self) {}
+    /// Called once at the end of the run, after every unit of this process has stopped (also when
+    /// the run failed): the operator may write files into the run folder and returns its part of
+    /// the run summary (`operators.<name>` in `summary.json`).
+    fn report(&mut self, run: &RunEnd) -> Option<serde_json::Value> {
+        let _ = run;
+        None
+    }
+}
+
+/// What an operator sees of the finished run in [`Operator::report`].
+#[derive(Debug)]
+pub struct RunEnd<'a> {
+    /// Graph name.
+    pub graph: &'a str,
+    /// Machine this process ran (`all` for the whole graph).
+    pub machine: &'a str,
+    /// Run folder (summary, recording, reports), if the launch has one.
+    pub run_dir: Option<&'a std::path::Path>,
+    /// Wall time of the run, s.
+    pub wall_s: f64,
+    /// The units (loops and single operators) of this process.
+    pub units: &'a [crate::launch::UnitSummary],
+    /// The first error that ended the run, if any.
+    pub error: Option<&'a str>,
 }
 
 /// Construction-time context of an operator: port handles and scheduling declarations.
@@ -422,6 +446,7 @@ pub(crate) trait DynOperator: Send {
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn stop(&mut self);
+    fn report(&mut self, run: &RunEnd) -> Option<serde_json::Value>;
 }
 
 impl<T: Operator> DynOperator for T {
@@ -433,5 +458,8 @@ impl<T: Operator> DynOperator for T {
     }
     fn stop(&mut self) {
         Operator::stop(self)
+    }
+    fn report(&mut self, run: &RunEnd) -> Option<serde_json::Value> {
+        Operator::report(self, run)
     }
 }

@@ -46,6 +46,8 @@ pub struct SessionConfig {
     pub connect: Vec<String>,
     /// `transport/link/tx/lease`, ns.
     pub lease_ns: Option<u64>,
+    /// Further configuration keys, applied last: (key path, JSON5 value).
+    pub extra: Vec<(String, String)>,
 }
 
 fn json_list(v: &[String]) -> String {
@@ -79,6 +81,9 @@ pub fn open_session(cfg: &SessionConfig) -> Result<Session, TransportError> {
         config
             .insert_json5("transport/link/tx/keep_alive", &keep_alive.to_string())
             .map_err(|e| cerr("keep_alive", e))?;
+    }
+    for (k, v) in &cfg.extra {
+        config.insert_json5(k, v).map_err(|e| cerr(k, e))?;
     }
     zenoh::open(config).wait().map_err(|e| TransportError::Open(e.to_string()))
 }

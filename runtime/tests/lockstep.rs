@@ -18,19 +18,26 @@ fn messages(path: &std::path::Path, topic: &str) -> Vec<(u64, serde_json::Value)
 fn lockstep_runs_are_identical_in_one_and_two_processes() {
     let dir = tmpdir("lockstep");
     let g = graph("lockstep.yaml");
+    // each run writes its run folder: recording.mcap and summary.json
     let run = |name: &str, extra: &[&str]| {
-        let f = dir.join(name);
+        let d = dir.join(name);
         let mut args =
-            vec!["launch", g.to_str().unwrap(), "--duration", "1s", "--no-zenoh", "--record", f.to_str().unwrap()];
+            vec!["launch", g.to_str().unwrap(), "--duration", "1s", "--no-zenoh", "--run-dir", d.to_str().unwrap()];
         args.extend_from_slice(extra);
         let o = finish(spawn(&args));
         assert!(o.status.success(), "{}", stderr(&o));
-        f
+        d.join("recording.mcap")
     };
-    let a = run("a.mcap", &[]);
-    let b = run("b.mcap", &[]);
+    let a = run("a", &[]);
+    let b = run("b", &[]);
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "recordings differ");
-    let c = run("c.mcap", &["--set", "planner.latency_s=0.003"]);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("a/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["graph"], "toy");
+    assert_eq!(summary["error"], serde_json::Value::Null);
+    let units = summary["units"].as_array().unwrap();
+    assert!(units.iter().any(|u| u["cycles"].as_u64().is_some_and(|c| c >= 999)), "a loop ran ~1000 cycles: {summary}");
+    let c = run("c", &["--set", "planner.latency_s=0.003"]);
     assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap(), "the latency must matter");
 
     let states = messages(&a, "toy/plant/joint_state");
@@ -59,10 +66,21 @@ fn lockstep_runs_are_identical_in_one_and_two_processes() {
         &ep,
         "--duration",
         "1s",
+        "--no-run-dir",
         "--record",
         rec.to_str().unwrap(),
     ]);
-    let mpc = spawn(&["launch", split.to_str().unwrap(), "--machine", "mpc", "--connect", &ep, "--duration", "1s"]);
+    let mpc = spawn(&[
+        "launch",
+        split.to_str().unwrap(),
+        "--machine",
+        "mpc",
+        "--connect",
+        &ep,
+        "--duration",
+        "1s",
+        "--no-run-dir",
+    ]);
     let (ro, mo) = (finish(robot), finish(mpc));
     assert!(ro.status.success(), "{}", stderr(&ro));
     assert!(mo.status.success(), "{}", stderr(&mo));

@@ -44,6 +44,8 @@ pub struct SimOpParams {
     /// The camera (intrinsics, pose, rate, noise). Defaults: 640 x 480, 10 Hz.
     pub camera: CameraParams,
     pub mocap: MocapParams,
+    /// Added to the scene's initial tray position, m, world (robustness sweeps). Default zero.
+    pub tray_offset_m: [f64; 3],
 }
 
 impl Default for SimOpParams {
@@ -53,6 +55,7 @@ impl Default for SimOpParams {
             camera_enabled: true,
             camera: CameraParams::default(),
             mocap: MocapParams::default(),
+            tray_offset_m: [0.0; 3],
         }
     }
 }
@@ -63,6 +66,9 @@ impl Params for SimOpParams {
             check.require(false, "camera", &e.to_string(), "(see message)");
         }
         check.in_range("mocap.rate_hz", self.mocap.rate_hz, 0.1, 1000.0);
+        for (axis, o) in ["x", "y", "z"].iter().zip(self.tray_offset_m) {
+            check.in_range(&format!("tray_offset_m.{axis}"), o, -0.1, 0.1);
+        }
     }
 }
 
@@ -105,9 +111,11 @@ impl Operator for SimOp {
 
     fn new(p: SimOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
-        let sim = Sim::from_scene_file(&p.scene).map_err(|e| {
-            err(format!("params.scene `{}`: {e} (paths are relative to the working directory)", p.scene))
-        })?;
+        let offset = p.tray_offset_m;
+        let sim = Sim::from_scene_file_edited(&p.scene, |scene| {
+            scene.tray.position.iter_mut().zip(offset).for_each(|(x, o)| *x += o);
+        })
+        .map_err(|e| err(format!("params.scene `{}`: {e} (paths are relative to the working directory)", p.scene)))?;
         let model = sim.model().ok_or_else(|| err(format!("scene `{}` has no robot", p.scene)))?;
         // Before the first command the arm is held by its gravity torque (a start at rest).
         let mut data = palmflow_model::Data::new(model);

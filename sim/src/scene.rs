@@ -218,19 +218,34 @@ const LINK_CAPSULES: [(&str, [f64; 3], [f64; 3], f64); 6] = [
 impl Sim {
     /// Loads, validates and builds a scene.
     pub fn from_scene_file(path: impl AsRef<Path>) -> Result<Sim, SimError> {
+        Self::from_scene_file_edited(path, |_| {})
+    }
+
+    /// Loads a scene, lets `edit` change it (e.g. move the tray's initial pose), validates and builds it.
+    pub fn from_scene_file_edited(path: impl AsRef<Path>, edit: impl FnOnce(&mut SceneFile)) -> Result<Sim, SimError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Self::from_scene_str(&text, base, &path.display().to_string())
+        Self::from_scene_str_edited(&text, base, &path.display().to_string(), edit)
     }
 
     /// Builds a scene from YAML text; relative URDF paths are resolved against `base_dir`, `file`
     /// names the source in errors.
     pub fn from_scene_str(text: &str, base_dir: &Path, file: &str) -> Result<Sim, SimError> {
-        let scene: SceneFile = serde_saphyr::from_str(text).map_err(|e| SimError::Parse {
+        Self::from_scene_str_edited(text, base_dir, file, |_| {})
+    }
+
+    fn from_scene_str_edited(
+        text: &str,
+        base_dir: &Path,
+        file: &str,
+        edit: impl FnOnce(&mut SceneFile),
+    ) -> Result<Sim, SimError> {
+        let mut scene: SceneFile = serde_saphyr::from_str(text).map_err(|e| SimError::Parse {
             path: PathBuf::from(file),
             message: format!("{e}; see the documented keys in palmflow_sim::scene"),
         })?;
+        edit(&mut scene);
         let cfg = resolve(&scene, base_dir, file)?;
         Sim::new_named(cfg, file)
     }
