@@ -47,10 +47,18 @@ operators:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
   report:
-    # Prints the run summary at the end (--set report.summary_json=FILE writes it as JSON);
-    # a failed task makes the launch exit non-zero.
+    # At the end: the run summary (operators.report of the run folder's summary.json, or of
+    # --summary-json FILE), one line on stderr, and report.html with the figures (fig8.svg,
+    # c3_solve_times.svg, contact_forces.svg, estimation_error.svg) in the run folder.
+    # A failed task makes the launch exit non-zero.
     kind: report
-    inputs: { status: task/status, c3: c3/diagnostics, franka: franka/status }
+    inputs:
+      status: task/status
+      target: task/target
+      c3: c3/diagnostics
+      franka: franka/status
+      truth: sim/ground_truth
+      state: state/lcs_state
   franka:
     kind: franka_io
     loop: control

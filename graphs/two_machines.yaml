@@ -68,10 +68,18 @@ operators:
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
   report:
     machine: robot
-    # Prints the run summary at the end (--set report.summary_json=FILE writes it as JSON);
-    # a failed task makes the launch exit non-zero.
+    # At the end: the run summary (operators.report of the run folder's summary.json, or of
+    # --summary-json FILE), one line on stderr, and report.html with the figures (fig8.svg,
+    # c3_solve_times.svg, contact_forces.svg, estimation_error.svg) in the run folder.
+    # A failed task makes the launch exit non-zero.
     kind: report
-    inputs: { status: task/status, c3: c3/diagnostics, franka: franka/status }
+    inputs:
+      status: task/status
+      target: task/target
+      c3: c3/diagnostics
+      franka: franka/status
+      truth: sim/ground_truth
+      state: state/lcs_state
   franka:
     machine: robot
     kind: franka_io

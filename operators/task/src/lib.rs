@@ -16,6 +16,10 @@
 pub mod closed_loop;
 #[cfg(feature = "operator")]
 pub mod operator;
+#[cfg(feature = "operator")]
+pub mod plots;
+#[cfg(feature = "operator")]
+pub mod report;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
