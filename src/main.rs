@@ -1,10 +1,11 @@
 //! `palmflow`: the command line. The runtime's commands (`launch`, `check`, `graph`, `list`,
 //! `echo`, `hz`, `record`, `bench`) with every operator kind of the project registered, plus
-//! `palmflow model eval`.
+//! `palmflow model eval` and `palmflow sweep`.
 
 use std::process::ExitCode;
 
 mod model_cmd;
+mod sweep_cmd;
 
 /// Every operator kind of palmflow, by the name graph files use in `kind:`.
 fn registry() -> palmflow_runtime::Registry {
@@ -22,5 +23,6 @@ fn registry() -> palmflow_runtime::Registry {
 }
 
 fn main() -> ExitCode {
-    palmflow_runtime::cli::main_with(registry(), Some(&model_cmd::dispatch))
+    let extra = |args: &[String]| model_cmd::dispatch(args).or_else(|| sweep_cmd::dispatch(args, &registry()));
+    palmflow_runtime::cli::main_with(registry(), Some(&extra))
 }

@@ -45,8 +45,16 @@ fn lockstep_runs_of_the_real_graph_are_identical() {
     let dir = tmp("determinism");
     let run = |name: &str| {
         let f = dir.join(name);
-        let o =
-            palmflow(&["launch", "graph.yaml", "--duration", "600ms", "--no-zenoh", "--record", f.to_str().unwrap()]);
+        let o = palmflow(&[
+            "launch",
+            "graph.yaml",
+            "--duration",
+            "600ms",
+            "--no-zenoh",
+            "--no-run-dir",
+            "--record",
+            f.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", text(&o));
         recording(&f)
     };
@@ -94,7 +102,16 @@ fn model_eval_matches_pinocchio() {
 fn two_machine_split_gives_the_one_machine_run() {
     let dir = tmp("split");
     let one = dir.join("one.mcap");
-    let o = palmflow(&["launch", "graph.yaml", "--duration", "500ms", "--no-zenoh", "--record", one.to_str().unwrap()]);
+    let o = palmflow(&[
+        "launch",
+        "graph.yaml",
+        "--duration",
+        "500ms",
+        "--no-zenoh",
+        "--no-run-dir",
+        "--record",
+        one.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
 
     let port = {
@@ -106,7 +123,7 @@ fn two_machine_split_gives_the_one_machine_run() {
     let g = "graphs/two_machines.yaml";
     let bin = env!("CARGO_BIN_EXE_palmflow");
     let robot = Command::new(bin)
-        .args(["launch", g, "--machine", "robot", "--duration", "500ms", "--listen", &endpoint])
+        .args(["launch", g, "--machine", "robot", "--duration", "500ms", "--no-run-dir", "--listen", &endpoint])
         .args(["--record", robot_rec.to_str().unwrap()])
         .current_dir(root())
         .stdout(std::process::Stdio::piped())
@@ -114,7 +131,7 @@ fn two_machine_split_gives_the_one_machine_run() {
         .spawn()
         .unwrap();
     let mpc = Command::new(bin)
-        .args(["launch", g, "--machine", "mpc", "--connect", &endpoint, "--listen", "tcp/127.0.0.1:0"])
+        .args(["launch", g, "--machine", "mpc", "--connect", &endpoint, "--no-run-dir", "--listen", "tcp/127.0.0.1:0"])
         .current_dir(root())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -138,28 +155,61 @@ fn two_machine_split_gives_the_one_machine_run() {
 }
 
 /// The main job: `palmflow launch graph.yaml` retrieves, lifts and returns the tray in simulation
-/// (camera + AprilTags, C3, OSC, lockstep), reaching the three targets in order; a second run
-/// gives the identical summary.
+/// (camera + AprilTags, C3, OSC, lockstep), reaching the three targets in order, and leaves a run
+/// folder (summary, recording, report with figures); a second run gives the identical summary.
 #[test]
 fn the_full_task_succeeds_and_is_reproducible() {
     let dir = tmp("task");
-    let run = |name: &str| {
-        let f = dir.join(name);
-        let set = format!("report.summary_json={}", f.display());
-        let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--set", &set]);
-        assert!(o.status.success(), "the task failed: {}", text(&o));
-        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
-        s
-    };
-    let a = run("a.json");
+    let run_dir = dir.join("run-a");
+    let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--run-dir", run_dir.to_str().unwrap()]);
+    assert!(o.status.success(), "the task failed: {}", text(&o));
+    let read = |f: &Path| -> serde_json::Value { serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap() };
+    let run = read(&run_dir.join("summary.json"));
+    assert_eq!(run["error"], serde_json::Value::Null, "{run}");
+    let control = run["units"].as_array().unwrap().iter().find(|u| u["name"] == "control").expect("the control loop");
+    assert!(control["cycles"].as_u64().unwrap() > 4000, "{control}");
+    assert!(control["deadline_misses"].as_u64().is_some(), "{control}");
+    let a = &run["operators"]["report"];
     assert_eq!(a["success"], true, "{a}");
     let reached: Vec<f64> =
         a["reached_s"].as_array().unwrap()[..3].iter().map(|t| t.as_f64().expect("reached")).collect();
     assert!(reached[0] < reached[1] && reached[1] < reached[2], "{reached:?}");
     assert!(reached[1] - reached[0] >= 0.5 - 1e-6 && reached[2] - reached[1] >= 3.0 - 1e-6, "idle times: {reached:?}");
     assert_eq!(a["c3_failures"], 0);
-    let b = run("b.json");
+    for f in ["recording.mcap", "report.html", "fig8.svg", "c3_solve_times.svg", "contact_forces.svg"] {
+        let len = std::fs::metadata(run_dir.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 1000, "run folder file {f}: {len} bytes");
+    }
+    // the same run with --summary-json and no run folder
+    let f = dir.join("b.json");
+    let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--no-run-dir", "--summary-json", f.to_str().unwrap()]);
+    assert!(o.status.success(), "the task failed: {}", text(&o));
+    let b = read(&f);
+    let b = &b["operators"]["report"];
     for key in ["success", "outcome", "reached_s", "sim_time_s", "c3_solves", "franka_rate_clamped"] {
         assert_eq!(a[key], b[key], "field {key} differs between two lockstep runs");
     }
+}
+
+/// `palmflow sweep`: seeded runs of the real graph (camera noise seed, initial tray offset), each
+/// with its run folder, summarised in `sweep.json`.
+#[test]
+fn the_sweep_command_runs_seeded_variations_of_the_task() {
+    let dir = tmp("sweep");
+    let out = dir.join("sweep");
+    let o = palmflow(&["sweep", "graph.yaml", "--runs", "2", "--first-seed", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("sweep.json")).unwrap()).unwrap();
+    let runs = s["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{s}");
+    assert_eq!(runs[0]["seed"], 3);
+    assert_ne!(runs[0]["tray_offset_m"], runs[1]["tray_offset_m"], "each seed moves the tray differently");
+    for r in runs {
+        let off = r["tray_offset_m"].as_array().unwrap();
+        assert!(off.iter().all(|x| x.as_f64().unwrap().abs() <= 0.01), "{r}");
+        assert!(out.join(format!("seed-{}", r["seed"])).join("summary.json").exists(), "{r}");
+    }
+    let successes = runs.iter().filter(|r| r["success"] == true).count();
+    assert_eq!(s["successes"], successes as u64);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("success"), "{}", text(&o));
 }

@@ -385,7 +385,8 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
     }
     match result {
         Ok(report) => {
-            for u in report.units.iter().filter(|u| u.cycles.is_some()) {
+            // operators that report (the task's `report`) print their own summary, loops included
+            for u in report.units.iter().filter(|u| u.cycles.is_some() && report.operators.is_empty()) {
                 eprintln!(
                     "palmflow: loop `{}`: {} cycles, {} deadline misses, longest {:.0} us",
                     u.name,
