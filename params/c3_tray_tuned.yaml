@@ -24,7 +24,11 @@ Q_q: [150, 150, 150, 0, 1, 1, 0, 15000, 15000, 15000]
 # Tray linear-velocity weights 50, not 5 (deviation): with 5, C3 plans growing lateral force
 # swings while it balances the tray on the palm during the 3 s hold at the second target
 # (+-4 cm tray oscillation; 1 of 10 seeded sweep runs holds the tray); 50 damps them (+-1.5 cm;
-# 8 of 10 hold it).
+# 8 of 10 hold it; 16 of sweep seeds 1-30). The runs that lose the tray start the lift with the
+# palm 7 cm or more from the tray's centre (see operators/task/src/closed_loop.rs). No single
+# change tried here (Q_q EE/tray tilt, Q_v tray/angular, R, G/U lambda, q_ee_min x, u limits,
+# N, dt, rho, ADMM iterations, MIQP projection, mu, latency max_accel) held the tray in more
+# than 8 of seeds 1-10; the best over seeds 1-30 were within one run of 16.
 Q_v: [5, 5, 15, 10, 10, 1, 50, 50, 50]
 w_R: 50
 R: [0.15, 0.15, 0.1]

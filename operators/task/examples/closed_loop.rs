@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run -p palmflow-task --example closed_loop -- run [out.csv]   # one run (+ time series)
-//! cargo run -p palmflow-task --example closed_loop -- sweep [n]       # robustness sweep, seeds 1..=n
+//! cargo run -p palmflow-task --example closed_loop -- sweep [n] [s0]  # robustness sweep, seeds s0..s0+n (s0 = 1)
 //! cargo run -p palmflow-task --example closed_loop -- plan t1 t2 ...  # print C3's plan at times t_i
 //! cargo run -p palmflow-task --example closed_loop -- batch < lines   # one run per line of KEY=VALUE
 //! ```
@@ -23,7 +23,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     match args.first().map(String::as_str) {
         Some("sweep") => {
             let n: u64 = args.get(1).map_or(Ok(10), |s| s.parse())?;
-            let seeds: Vec<u64> = (1..=n).collect();
+            let first: u64 = args.get(2).map_or(Ok(1), |s| s.parse())?;
+            let seeds: Vec<u64> = (first..first + n).collect();
             let runs = robustness_sweep(&cfg, &seeds)?;
             for r in &runs {
                 println!(

@@ -34,6 +34,18 @@
 //!   the workspace edge while asking for -10 N along x; with the authors' Kp = 200 the PD cancels
 //!   that force and the drag stalls with the tray lifted and tilted on its far rim;
 //! - `params/c3_tray_tuned.yaml`: EE x limit 0.35 (not 0.4) and tray velocity weight 50 (not 5).
+//!
+//! What decides a run (measured over sweep seeds 1-30): whether the palm is under the tray when
+//! the lift starts. The drag ends with the EE at its x limit 13-17 cm behind the tray's centre
+//! (the tray travels 25 cm, the EE 20 cm); during the 0.5 s idle at target 1 C3 moves the palm
+//! +x, but the tray, resting on the palm and barely on the supports, mostly rides along. When
+//! the lift starts with the tray's centre within about 6 cm of the palm's (radius 7.25 cm) the
+//! tray is lifted flat; from about 7 cm on it tips over the palm's rim (30-90 deg) and slides
+//! back onto the supports — 30 of 30 runs follow this rule, 14 of them fail. With the default
+//! configuration 16 of those 30 seeds hold the tray at every target (8 of seeds 1-10).
+//! [`ClosedLoopConfig::osc_after_first_target`] = the authors' OSC ([`OscParams::default`],
+//! lateral Kp 200, Kd 20) re-centres the palm more often (22 of 30, 9 of seeds 1-10); graph.yaml
+//! has no such schedule.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -115,6 +127,11 @@ pub struct ClosedLoopConfig {
     pub c3_scene: Scene,
     pub task: TaskParams,
     pub osc: OscParams,
+    /// OSC parameters from the tick the first target is reached on (re-centring the palm under
+    /// the tray, the lift, the place); `None` (default, as graph.yaml) keeps `osc` throughout.
+    /// The drag needs the soft lateral impedance of [`tray_osc_params`]; carrying the tray
+    /// profits from stiff lateral gains (see the module docs).
+    pub osc_after_first_target: Option<OscParams>,
     pub trajectory: TrajectoryParams,
     pub tray_filter: TrayFilterParams,
     pub franka_limits: FrankaLimits,
@@ -175,6 +192,7 @@ impl ClosedLoopConfig {
             c3,
             task: TaskParams::default(),
             osc: tray_osc_params(),
+            osc_after_first_target: None,
             trajectory: TrajectoryParams::default(),
             tray_filter: TrayFilterParams::default(),
             franka_limits: FrankaLimits::default(),
@@ -415,6 +433,9 @@ pub struct ClosedLoop {
     c3: C3Controller,
     traj: TrajectoryGenerator,
     osc: Osc,
+    /// [`ClosedLoopConfig::osc_after_first_target`], and whether it is the one in use.
+    osc_after: Option<Osc>,
+    osc_after_active: bool,
     dt_s: f64,
     tick: u64,
     c3_period_ticks: u64,
@@ -469,6 +490,7 @@ impl ClosedLoop {
 
         let robot = Model::from_urdf_file(&cfg.robot_urdf)?;
         let ee = EeKinematics::new(robot.clone(), &cfg.osc.ee_frame)?;
+        let osc_after = cfg.osc_after_first_target.clone().map(|p| Osc::new(robot.clone(), p)).transpose()?;
         let osc = Osc::new(robot, cfg.osc.clone())?;
         let c3 = C3Controller::new(cfg.c3.clone(), cfg.c3_scene.clone())?;
         if cfg.c3.N + 1 > EE_TRAJECTORY_MAX_KNOTS {
@@ -517,6 +539,8 @@ impl ClosedLoop {
             c3,
             traj: TrajectoryGenerator::new(cfg.trajectory)?,
             osc,
+            osc_after,
+            osc_after_active: false,
             dt_s,
             tick: 0,
             c3_period_ticks,
@@ -722,7 +746,13 @@ impl ClosedLoop {
 
         // OSC and the robot.
         let state = OscJointState { q: js.q, v: js.v };
-        let out = self.osc.tick(&state, t, changed.then(|| self.traj.trajectory()));
+        let switch = self.osc_after.is_some() && !self.osc_after_active && !self.task.output().reached_at_s[0].is_nan();
+        self.osc_after_active |= switch;
+        let active = self.osc_after_active;
+        let out = match self.osc_after.as_mut().filter(|_| active) {
+            Some(osc) => osc.tick(&state, t, (changed || switch).then(|| self.traj.trajectory())),
+            None => self.osc.tick(&state, t, changed.then(|| self.traj.trajectory())),
+        };
         let tau = out.tau;
         let d = out.diagnostics;
         if out.status == OscStatus::QpFailed {

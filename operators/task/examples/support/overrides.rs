@@ -122,10 +122,35 @@ pub fn apply_with(cfg: &mut ClosedLoopConfig, get: &dyn Fn(&str) -> Option<Strin
             cfg.osc.position.kd_per_s[i] = 2.0 * v.sqrt();
         }
     }
+    if let Some(v) = envf("KPXY_AFTER") {
+        // Lateral EE gains from the first target on (ClosedLoopConfig::osc_after_first_target).
+        let mut p = cfg.osc.clone();
+        for i in 0..2 {
+            p.position.kp_per_s2[i] = v;
+            p.position.kd_per_s[i] = 2.0 * v.sqrt();
+        }
+        cfg.osc_after_first_target = Some(p);
+    }
+    if let Some(v) = envf("KDXY_AFTER")
+        && let Some(p) = cfg.osc_after_first_target.as_mut()
+    {
+        p.position.kd_per_s[0] = v;
+        p.position.kd_per_s[1] = v;
+    }
     if let Some(v) = envf("KDXY") {
         for i in 0..2 {
             cfg.osc.position.kd_per_s[i] = v;
         }
+    }
+    if let Some(v) = envf("C3N") {
+        cfg.c3.N = v as usize;
+    }
+    if let Some(v) = envf("C3DT") {
+        cfg.c3.dt = v;
+    }
+    if let Some(v) = envf("KPZ") {
+        cfg.osc.position.kp_per_s2[2] = v;
+        cfg.osc.position.kd_per_s[2] = 2.0 * v.sqrt();
     }
     if get("PERFECT").is_some() {
         cfg.pose_period_s = 0.001;
@@ -134,6 +159,15 @@ pub fn apply_with(cfg: &mut ClosedLoopConfig, get: &dyn Fn(&str) -> Option<Strin
     if let Some(v) = envf("APSD") {
         cfg.tray_filter.accel_psd = v;
         cfg.tray_filter.ang_accel_psd = v;
+    }
+    if let Some(v) = envf("APSDLIN") {
+        cfg.tray_filter.accel_psd = v;
+    }
+    if let Some(v) = envf("APSDANG") {
+        cfg.tray_filter.ang_accel_psd = v;
+    }
+    if let Some(v) = envf("MAXEXT") {
+        cfg.tray_filter.max_extrapolation_s = v;
     }
     if let Some(v) = envf("QQ") {
         cfg.c3.Q_q[4] = v;
@@ -171,6 +205,18 @@ pub fn apply_with(cfg: &mut ClosedLoopConfig, get: &dyn Fn(&str) -> Option<Strin
     }
     if get("NO_PRED").is_some() {
         cfg.c3.latency.use_predicted_x0 = false;
+    }
+    if let Some(v) = envf("MUEE") {
+        // C3's tray/EE friction coefficient (its first three contacts; Table III 0.6, the sim 0.5).
+        for m in cfg.c3.mu.iter_mut().take(3) {
+            *m = v;
+        }
+    }
+    if let Some(v) = envf("MUSUP") {
+        // C3's tray/support friction coefficient (contacts 4-7; Table III 0.1, the sim 0.18).
+        for m in cfg.c3.mu.iter_mut().skip(3) {
+            *m = v;
+        }
     }
     if let Some(v) = get("C3_LAT") {
         cfg.c3_latency_s = v.parse().unwrap();
