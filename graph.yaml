@@ -2,7 +2,7 @@
 # it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
 # time; C3's and the camera pipeline's computation delays are modelled in sim time).
 #
-#   sim --image--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
+#   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
 #                                        \--> task --target--> c3
 #
 # Run:  cargo run --release -- launch graph.yaml
@@ -15,7 +15,9 @@ loops:
 operators:
   sim:
     kind: sim
-    params: { scene: models/scenes/tray_supports.yaml }
+    # Camera at 30 Hz (the sweep through this graph holds the tray in 2 of 10 runs at 30 Hz, 0 of
+    # 10 at 10 Hz; the tray estimate's error p50 drops from 13.7 to 5.5 mm).
+    params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0 } }
     inputs: { torque: franka/torque_cmd, stop: task/status }
   pose:
     kind: pose_estimation

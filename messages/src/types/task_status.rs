@@ -36,5 +36,8 @@ pub enum TaskOutcome {
     TimeLimit,
     /// The estimated state was not finite.
     BadState,
+    /// The tray strayed farther than the task's `hold_radius_m` from a reached target during its
+    /// idle time (appended last, so the other variants keep their wire tags).
+    TrayLost,
 }
 impl_message!(TaskStatus, "palmflow/TaskStatus/1");

@@ -5,12 +5,17 @@
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
 //! Like that code, the idle timer starts at the first entry and does not restart if the tray
 //! leaves the ball again (but it is measured exactly, without their whole-second truncation).
+//! Unlike that code, a tray that strays farther than `hold_radius_m` from a reached target during
+//! its idle time ends the run ([`Outcome::TrayLost`]): a tray that slid off the palm during the
+//! hold at the second target would otherwise "reach" the third target (back on the supports) at
+//! once and count as a success.
 //!
 //! Each update produces the C3 target `x_des` (19-dim LCS layout
 //! `[p_ee(3), q_tray(wxyz), p_tray(3), v_ee(3), w_tray(3), v_tray(3)]`): the EE and tray targets, a
 //! flat tray, zero velocities except the tray's desired angular velocity, which is the axis-angle
 //! orientation error `log(q_des q_tray^-1)` (notes section 3.8), and the task outcome: success once
-//! the last target is reached, failure if the tray falls, leaves the workspace, or time runs out.
+//! the last target is reached, failure if the tray falls, leaves the workspace, is lost from a
+//! reached target, or time runs out.
 
 #[cfg(feature = "closed-loop")]
 pub mod closed_loop;
@@ -46,6 +51,11 @@ pub struct TaskParams {
     pub targets: Vec<TargetSpec>,
     /// Distance of the tray to its target that counts as reached, m. Default 0.05.
     pub threshold_m: f64,
+    /// Once a target is reached, the tray must stay within this distance of it until the next
+    /// target is given (its idle time), m; farther is [`Outcome::TrayLost`]. Default 0.2 (the
+    /// closed-loop harness measures at most 0.14 in runs that hold the tray, with the filtered
+    /// 10 Hz pose, and 0.25-0.40 when the tray slides off the palm).
+    pub hold_radius_m: f64,
     /// A run that has not succeeded by this time fails, s. Default 20.
     pub time_limit_s: f64,
     /// The tray counts as fallen below this height, m. Default 0.35 (the supports' top is 0.474).
@@ -65,6 +75,7 @@ impl Default for TaskParams {
                 TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0 },
             ],
             threshold_m: 0.05,
+            hold_radius_m: 0.2,
             time_limit_s: 20.0,
             fall_z_m: 0.35,
             workspace_min: [0.1, -0.5, 0.35],
@@ -99,7 +110,11 @@ impl TaskParams {
                 return err(format!("targets[{i}].idle_s"), t.idle_s.to_string(), "must be >= 0 s");
             }
         }
-        for (field, v) in [("threshold_m", self.threshold_m), ("time_limit_s", self.time_limit_s)] {
+        for (field, v) in [
+            ("threshold_m", self.threshold_m),
+            ("hold_radius_m", self.hold_radius_m),
+            ("time_limit_s", self.time_limit_s),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return err(field.into(), v.to_string(), "must be a positive number");
             }
@@ -128,6 +143,9 @@ pub enum Outcome {
     LeftWorkspace,
     /// `time_limit_s` passed.
     TimeLimit,
+    /// The tray strayed farther than `hold_radius_m` from a reached target during its idle time
+    /// (e.g. it slid off the palm).
+    TrayLost,
     /// The state handed in was not finite.
     BadState,
 }
@@ -199,11 +217,15 @@ impl TaskSequencer {
                 self.out.reached_at_s[k] = t_s;
             }
             let reached = self.out.reached_at_s[k];
-            if !reached.is_nan() && t_s - reached >= spec.idle_s {
+            if !reached.is_nan() && (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
+                self.out.outcome = Outcome::TrayLost;
+            } else if !reached.is_nan() && t_s - reached >= spec.idle_s {
                 self.out.phase += 1;
             }
         }
-        if self.out.phase == n {
+        if self.out.outcome != Outcome::Running {
+            // Lost from a reached target (decided above).
+        } else if self.out.phase == n {
             self.out.outcome = Outcome::Success;
         } else if p_tray.z < self.params.fall_z_m {
             self.out.outcome = Outcome::TrayFell;
@@ -295,6 +317,30 @@ mod tests {
     }
 
     #[test]
+    fn a_tray_lost_during_the_hold_fails_instead_of_reaching_the_next_target() {
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.update(0.0, &state([0.46, 0.0, 0.485]));
+        s.update(0.5, &state([0.46, 0.0, 0.485]));
+        assert_eq!(s.output().phase, 1);
+        s.update(0.8, &state([0.45, 0.0, 0.59])); // lifted: target 2 reached, the 3 s hold runs
+        assert!(!s.output().reached_at_s[1].is_nan());
+        // 19 cm away during the hold (a wobble): still held.
+        s.update(1.0, &state([0.45 + 0.19 * 0.6, 0.0, 0.59 - 0.19 * 0.8]));
+        assert_eq!(s.output().outcome, Outcome::Running);
+        // The tray slid off the palm back onto the supports, within 5 cm of the third target:
+        // without the hold check the sequencer would give target 3 at 3.8 s and succeed at once.
+        s.update(1.5, &state([0.68, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::TrayLost);
+        s.update(3.8, &state([0.68, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::TrayLost, "the outcome is final");
+        assert_eq!(s.output().phase, 1);
+        // Straying before a target is reached is not a loss (the drag starts 25 cm away).
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.update(0.0, &state([0.7, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::Running);
+    }
+
+    #[test]
     fn tray_angular_velocity_target_undoes_the_tilt() {
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1);
@@ -311,6 +357,8 @@ mod tests {
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets[1].idle_s");
         let p = TaskParams { threshold_m: f64::NAN, ..Default::default() };
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "threshold_m");
+        let p = TaskParams { hold_radius_m: 0.0, ..Default::default() };
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "hold_radius_m");
         let p = TaskParams { targets: vec![], ..Default::default() };
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets");
     }

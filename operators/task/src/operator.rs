@@ -83,6 +83,7 @@ impl Operator for TaskOp {
             Outcome::TrayFell => TaskOutcome::TrayFell,
             Outcome::LeftWorkspace => TaskOutcome::LeftWorkspace,
             Outcome::TimeLimit => TaskOutcome::TimeLimit,
+            Outcome::TrayLost => TaskOutcome::TrayLost,
             Outcome::BadState => TaskOutcome::BadState,
         };
         Ok(())
