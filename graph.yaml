@@ -10,8 +10,9 @@
 name: tray-retrieval
 clock: lockstep
 loops:
-  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order.
-  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us }
+  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order, at
+  # SCHED_FIFO priority 80 where the OS allows it (a warning says how to allow it otherwise).
+  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:
     kind: sim

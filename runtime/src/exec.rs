@@ -329,6 +329,10 @@ impl std::fmt::Debug for TriggerSrc {
 /// Loop timing, published on `<graph>/<loop>/diagnostics`.
 pub(crate) struct LoopTiming {
     pub(crate) deadline_ns: u64,
+    /// Requested SCHED_FIFO priority of the loop thread.
+    pub(crate) rt_priority: Option<u8>,
+    /// The priority the thread got (None: default scheduler).
+    pub(crate) rt_applied: Option<u8>,
     pub(crate) diag: LoopDiagnostics,
     pub(crate) port: OutPort,
     pub(crate) last_publish: Instant,
@@ -469,6 +473,17 @@ impl Unit {
     /// The unit's thread body. Returns the unit's report, how it ended, and its operators (for
     /// their end-of-run [`crate::Operator::report`]).
     pub(crate) fn run(mut self, ctx: &RunCtx) -> UnitEnd {
+        if let Some(t) = self.timing.as_mut()
+            && let Some(p) = t.rt_priority
+        {
+            match crate::rt::set_current_thread_fifo(p) {
+                Ok(()) => t.rt_applied = Some(p),
+                Err(e) => tracing::warn!(
+                    "loop `{}`: cannot run at SCHED_FIFO priority {p} ({e}); it runs at the default priority. Allow it with CAP_SYS_NICE, `ulimit -r {p}`, or an `rtprio` line in /etc/security/limits.conf",
+                    self.name
+                ),
+            }
+        }
         let r =
             self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
         ctx.promises.raise(self.id, u64::MAX);
@@ -484,6 +499,7 @@ impl Unit {
                 .flat_map(|m| m.in_edges.iter().flatten().map(|(e, _)| e.overflowed()))
                 .sum(),
             loop_diag: self.timing.as_ref().map(|t| t.diag.clone()),
+            rt_priority: self.timing.as_ref().and_then(|t| t.rt_applied),
         };
         let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();
         UnitEnd { report, result: r, ops }
@@ -589,4 +605,6 @@ pub struct UnitReport {
     pub overflowed: u64,
     /// Loop timing, for loop groups.
     pub loop_diag: Option<LoopDiagnostics>,
+    /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
+    pub rt_priority: Option<u8>,
 }

@@ -7,7 +7,7 @@
 //! machines:                       # optional; omitted = one local machine
 //!   robot: { zenoh: ../deploy/zenoh/robot.json5 }   # path relative to this file
 //! loops:
-//!   control: { trigger: sim/joint_state, period: 1ms, deadline: 900us }
+//!   control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 //! operators:
 //!   sim: { kind: sim, machine: robot, params: { ... }, inputs: { torque: osc/torque } }
 //! ```
@@ -115,6 +115,8 @@ struct RawLoop {
     period: Option<Dur>,
     #[serde(default)]
     deadline: Option<Dur>,
+    #[serde(default)]
+    rt_priority: Option<i64>,
 }
 
 /// A machine of the graph.
@@ -152,6 +154,9 @@ pub struct LoopDef {
     pub period_ns: Option<u64>,
     /// Cycle deadline, ns (wall-clock duration of one cycle).
     pub deadline_ns: Option<u64>,
+    /// Real-time priority of the loop's thread (Linux `SCHED_FIFO`, 1-99); None: the default
+    /// scheduler. If the OS refuses it, the loop runs at the default priority with a warning.
+    pub rt_priority: Option<u8>,
     /// Members in dependency order.
     pub members: Vec<usize>,
 }
@@ -449,6 +454,7 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
         trigger: Option<(StreamRef, Loc)>,
         period_ns: Option<u64>,
         deadline_ns: Option<u64>,
+        rt_priority: Option<u8>,
     }
     let mut loops: Vec<RawLoopDef> = Vec::new();
     if let Some(ls) = root.get("loops") {
@@ -472,12 +478,28 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                                     ),
                                 );
                             }
+                            let rt_priority = match raw.rt_priority {
+                                None => None,
+                                Some(p @ 1..=99) => Some(p as u8),
+                                Some(p) => {
+                                    let ploc = v.get("rt_priority").map(|n| n.loc).unwrap_or(v.loc);
+                                    cx.err(
+                                        ploc,
+                                        format!(
+                                            "loop `{}`: rt_priority {p} is out of range: give a SCHED_FIFO priority 1-99, or leave it out for the default scheduler",
+                                            k.name
+                                        ),
+                                    );
+                                    None
+                                }
+                            };
                             loops.push(RawLoopDef {
                                 name: k.name.clone(),
                                 loc: k.loc,
                                 trigger: trigger.map(|t| (t, tloc)),
                                 period_ns: raw.period.map(|d| d.0),
                                 deadline_ns: raw.deadline.map(|d| d.0),
+                                rt_priority,
                             });
                         }
                         Err(e) => {
@@ -488,6 +510,7 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                                 trigger: None,
                                 period_ns: None,
                                 deadline_ns: None,
+                                rt_priority: None,
                             });
                         }
                     }
@@ -883,6 +906,7 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
                 .unwrap_or(StreamRef { operator: String::new(), port: String::new() }),
             period_ns: lp.period_ns,
             deadline_ns: lp.deadline_ns,
+            rt_priority: lp.rt_priority,
             members,
         });
     }

@@ -112,6 +112,8 @@ pub struct UnitSummary {
     pub deadline_misses: Option<u64>,
     /// Longest loop cycle, ns.
     pub max_cycle_ns: Option<u64>,
+    /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
+    pub rt_priority: Option<u8>,
 }
 
 struct UnitPlan {
@@ -309,6 +311,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             port.seq = 0;
             units[lu].timing = Some(LoopTiming {
                 deadline_ns: lp.deadline_ns.unwrap_or(0),
+                rt_priority: lp.rt_priority,
+                rt_applied: None,
                 diag: LoopDiagnostics { deadline_ns: lp.deadline_ns.unwrap_or(0), ..Default::default() },
                 port,
                 last_publish: Instant::now(),
@@ -681,6 +685,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 cycles: r.loop_diag.as_ref().map(|d| d.cycles),
                 deadline_misses: r.loop_diag.as_ref().map(|d| d.deadline_misses),
                 max_cycle_ns: r.loop_diag.as_ref().map(|d| d.max_cycle_ns),
+                rt_priority: r.rt_priority,
             }
         })
         .collect();

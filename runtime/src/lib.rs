@@ -88,6 +88,7 @@ pub mod node;
 mod operator;
 pub mod record;
 mod registry;
+pub mod rt;
 #[doc(hidden)]
 pub mod toy;
 pub mod transport;

@@ -195,3 +195,12 @@ fn mermaid_diagram() {
     assert!(text.contains("plant -->|\"joint_state→joint_state: JointState/1\"| est"), "{text}");
     assert!(text.contains("relay -.->|\"torque→torque: JointTorque/1\"| plant"), "{text}");
 }
+
+#[test]
+fn loop_rt_priority_out_of_range() {
+    expect(
+        "bad_rt_priority.yaml",
+        &[("rt_priority: |120", &["loop `control`", "rt_priority 120", "SCHED_FIFO priority 1-99"])],
+        1,
+    );
+}
