@@ -3,7 +3,7 @@
 # time; C3's and the camera pipeline's computation delays are modelled in sim time).
 #
 #   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
-#                                        \--> task --target--> c3
+#                                        \--> task --target--> c3;  task --status--> osc (gain schedule), sim (stop)
 #
 # Run:  cargo run --release -- launch graph.yaml
 # Move C3 to another machine: see graphs/two_machines.yaml.
@@ -48,7 +48,10 @@ operators:
     params:
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
-    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+      # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
+      # under the tray before the lift.
+      schedule: [{ after_target: 1, controller: {} }]
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
   report:
     # At the end: the run summary (operators.report of the run folder's summary.json, or of
     # --summary-json FILE), one line on stderr, and report.html with the figures (fig8.svg,

@@ -2,11 +2,12 @@
 # it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
 # time; C3's and the camera pipeline's computation delays are modelled in sim time).
 #
-#   sim --image--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
-#                                        \--> task --target--> c3
+#   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
+#                                        \--> task --target--> c3;  task --status--> osc (gain schedule), sim (stop)
 #
-# The same task split over two machines: the 1 kHz loop, the simulator and the estimators on
-# `robot`, the MPC (C3 and the task sequencer) on `mpc`. Only `machine:` lines differ from
+# The same task split over two machines: the 1 kHz loop, the simulator, the estimators and the
+# task sequencer (whose progress schedules the OSC gains) on `robot`, the MPC (C3) on `mpc`.
+# Only `machine:` lines differ from
 # ../graph.yaml. Each machine runs its share:
 #
 #   robot$ palmflow launch graphs/two_machines.yaml --machine robot
@@ -45,7 +46,7 @@ operators:
     loop: control
     inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
   task:
-    machine: mpc
+    machine: robot
     kind: task
     inputs: { state: state/lcs_state }
   c3:
@@ -68,7 +69,10 @@ operators:
     params:
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
-    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+      # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
+      # under the tray before the lift.
+      schedule: [{ after_target: 1, controller: {} }]
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
   report:
     machine: robot
     # At the end: the run summary (operators.report of the run folder's summary.json, or of

@@ -45,7 +45,7 @@
 //! configuration 16 of those 30 seeds hold the tray at every target (8 of seeds 1-10).
 //! [`ClosedLoopConfig::osc_after_first_target`] = the authors' OSC ([`OscParams::default`],
 //! lateral Kp 200, Kd 20) re-centres the palm more often (22 of 30, 9 of seeds 1-10); graph.yaml
-//! has no such schedule.
+//! uses the same schedule (the `osc` operator's `schedule`; `palmflow sweep graph.yaml`: 7 of 10).
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
