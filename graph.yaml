@@ -10,7 +10,8 @@
 name: tray-retrieval
 clock: lockstep
 loops:
-  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order, at
+  # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
+  # thread, every joint state, in dependency order, at
   # SCHED_FIFO priority 80 where the OS allows it (a warning says how to allow it otherwise).
   control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
@@ -30,6 +31,7 @@ operators:
     inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
   task:
     kind: task
+    loop: control
     inputs: { state: state/lcs_state }
   c3:
     kind: c3

@@ -24,7 +24,8 @@ machines:
   robot: { zenoh: ../deploy/zenoh/robot.json5 }
   mpc: { zenoh: ../deploy/zenoh/mpc.json5 }
 loops:
-  # The 1 kHz control loop: runs in one thread on every joint state, in dependency order, at
+  # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
+  # thread, every joint state, in dependency order, at
   # SCHED_FIFO priority 80 where the OS allows it (a warning says how to allow it otherwise).
   control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
@@ -48,6 +49,7 @@ operators:
   task:
     machine: robot
     kind: task
+    loop: control
     inputs: { state: state/lcs_state }
   c3:
     machine: mpc
