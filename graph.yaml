@@ -11,8 +11,8 @@ name: tray-retrieval
 clock: lockstep
 loops:
   # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
-  # thread, every joint state, in dependency order, at
-  # SCHED_FIFO priority 80 where the OS allows it (a warning says how to allow it otherwise).
+  # thread, every joint state, in dependency order, at SCHED_FIFO priority 80 where the OS
+  # allows it (a warning says how to allow it otherwise).
   control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:

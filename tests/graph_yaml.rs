@@ -213,3 +213,19 @@ fn the_sweep_command_runs_seeded_variations_of_the_task() {
     assert_eq!(s["successes"], successes as u64);
     assert!(String::from_utf8_lossy(&o.stdout).contains("success"), "{}", text(&o));
 }
+
+/// `graphs/mocap.yaml`: the same task with motion-capture poses (10 Hz, 50 ms late) through
+/// pose_estimation's `mocap` input instead of the camera.
+#[test]
+fn the_task_succeeds_with_motion_capture_poses() {
+    let f = tmp("mocap").join("summary.json");
+    let o =
+        palmflow(&["launch", "graphs/mocap.yaml", "--no-zenoh", "--no-run-dir", "--summary-json", f.to_str().unwrap()]);
+    assert!(o.status.success(), "the task failed: {}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+    let r = &s["operators"]["report"];
+    assert_eq!(r["success"], true, "{r}");
+    assert_eq!(r["reached_s"].as_array().unwrap().iter().filter(|t| t.is_f64()).count(), 3, "{r}");
+    // the estimator saw poses all along: its error against ground truth is bounded
+    assert!(r["estimation"]["position_mm"]["p50"].as_f64().unwrap() < 30.0, "{r}");
+}

@@ -1,8 +1,9 @@
-//! The `pose_estimation` operator: camera images in, tray poses (stamped with the capture time) out.
+//! The `pose_estimation` operator: camera images (or motion-capture poses) in, tray poses (stamped
+//! with the capture time) out.
 
 use std::time::Duration;
 
-use crate::{MonoImageView, PoseEstimator, PoseEstimatorParams};
+use crate::{MocapPose, MonoImageView, PoseEstimator, PoseEstimatorParams};
 use palmflow_messages::{Image, TrayPose};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
@@ -36,34 +37,53 @@ impl Params for PoseOpParams {
     }
 }
 
-/// Ports: `image` (Image, mono8) in; `tray_pose` (TrayPose) out. A frame with no usable tags,
-/// or a pose jump, publishes `valid: false` with the last accepted pose (never NaN).
+/// Ports: `image` (Image, mono8) or `mocap` (TrayPose from a motion-capture system; wire one of
+/// them) in; `tray_pose` (TrayPose) out. A frame with no usable tags, an invalid or non-finite
+/// mocap pose, or a pose jump, publishes `valid: false` with the last accepted pose (never NaN).
 pub struct PoseOp {
     estimator: PoseEstimator,
     image: Input<Image>,
+    mocap: Input<TrayPose>,
     tray_pose: Output<TrayPose>,
     seq: u64,
 }
 
 impl Operator for PoseOp {
     type Params = PoseOpParams;
-    const INPUTS: &'static [PortDecl] = &[input::<Image>("image")];
+    const INPUTS: &'static [PortDecl] = &[input::<Image>("image").optional(), input::<TrayPose>("mocap").optional()];
     const OUTPUTS: &'static [PortDecl] = &[output::<TrayPose>("tray_pose")];
 
     fn new(p: PoseOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let estimator = PoseEstimator::new(p.estimator)
             .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
-        Ok(Self { estimator, image: setup.input("image")?, tray_pose: setup.output("tray_pose")?, seq: 0 })
+        let (image, mocap) = (setup.input("image")?, setup.input("mocap")?);
+        if !setup.is_wired(&image) && !setup.is_wired(&mocap) {
+            return Err(OperatorError::Setup {
+                operator: setup.operator_name().into(),
+                message: "no pose source: wire `image` (a camera) or `mocap` (motion-capture poses)".into(),
+            });
+        }
+        Ok(Self { estimator, image, mocap, tray_pose: setup.output("tray_pose")?, seq: 0 })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        let Some(img) = io.read_fresh(&self.image) else { return Ok(()) };
-        let view = MonoImageView { width: img.width, height: img.height, data: &img.data };
-        let est = match self.estimator.estimate(&view, img.stamp_ns) {
-            Ok(est) => est,
-            // A malformed image (wrong size): reported as a missing frame, the run goes on.
-            Err(_) => self.estimator.missing_frame(img.stamp_ns),
+        let est = if let Some(img) = io.read_fresh(&self.image) {
+            let view = MonoImageView { width: img.width, height: img.height, data: &img.data };
+            match self.estimator.estimate(&view, img.stamp_ns) {
+                Ok(est) => est,
+                // A malformed image (wrong size): reported as a missing frame, the run goes on.
+                Err(_) => self.estimator.missing_frame(img.stamp_ns),
+            }
+        } else if let Some(m) = io.read_fresh(&self.mocap) {
+            let pose = MocapPose { stamp_ns: m.stamp_ns, p: m.p, q_wxyz: m.q_wxyz };
+            match m.valid.then(|| self.estimator.accept_mocap(&pose)) {
+                Some(Ok(est)) => est,
+                // The mocap system lost the tray, or sent garbage: a missing frame.
+                _ => self.estimator.missing_frame(m.stamp_ns),
+            }
+        } else {
+            return Ok(());
         };
         self.seq += 1;
         let out = io.write(&self.tray_pose);

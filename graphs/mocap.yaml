@@ -1,0 +1,69 @@
+# The tray retrieval of ../graph.yaml with motion capture instead of the camera: the simulator
+# publishes the true tray pose at 10 Hz on `mocap` (as the paper's hardware did), and
+# pose_estimation gates it (non-finite, jumps) with a modelled 50 ms latency. Only the `sim` and
+# `pose` blocks differ from ../graph.yaml.
+#
+# Run:  cargo run --release -- launch graphs/mocap.yaml
+name: tray-retrieval-mocap
+clock: lockstep
+loops:
+  # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
+  # thread, every joint state, in dependency order, at SCHED_FIFO priority 80 where the OS
+  # allows it (a warning says how to allow it otherwise).
+  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+operators:
+  sim:
+    kind: sim
+    params: { scene: models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0 } }
+    inputs: { torque: franka/torque_cmd, stop: task/status }
+  pose:
+    kind: pose_estimation
+    params: { latency_ms: 50 }
+    inputs: { mocap: sim/mocap }
+  state:
+    kind: state_estimation
+    loop: control
+    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+  task:
+    kind: task
+    loop: control
+    inputs: { state: state/lcs_state }
+  c3:
+    kind: c3
+    # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
+    params: { file: params/c3_tray_tuned.yaml, latency_ms: 20 }
+    inputs: { state: state/lcs_state, target: task/target }
+  trajectory:
+    kind: trajectory
+    loop: control
+    inputs: { plan: c3/plan, state: state/lcs_state }
+  osc:
+    kind: osc
+    loop: control
+    # Soft lateral impedance so the palm can drag the tray (the authors' 200/20 on x, y cancels the
+    # force feed-forward at the workspace edge); z keeps 200/20.
+    params:
+      controller:
+        position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
+      # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
+      # under the tray before the lift.
+      schedule: [{ after_target: 1, controller: {} }]
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
+  report:
+    # At the end: the run summary (operators.report of the run folder's summary.json, or of
+    # --summary-json FILE), one line on stderr, and report.html with the figures (fig8.svg,
+    # c3_solve_times.svg, contact_forces.svg, estimation_error.svg) in the run folder.
+    # A failed task makes the launch exit non-zero.
+    kind: report
+    inputs:
+      status: task/status
+      target: task/target
+      c3: c3/diagnostics
+      franka: franka/status
+      truth: sim/ground_truth
+      state: state/lcs_state
+  franka:
+    kind: franka_io
+    loop: control
+    params: { backend: sim }
+    inputs: { joint_state: sim/joint_state, torque: osc/torque }
