@@ -989,6 +989,7 @@ mod tests {
                 cycles: Some(2000),
                 deadline_misses: Some(1),
                 max_cycle_ns: Some(950_000),
+                rt_priority: Some(80),
             },
             UnitSummary {
                 name: "report".into(),
@@ -996,6 +997,7 @@ mod tests {
                 cycles: None,
                 deadline_misses: None,
                 max_cycle_ns: None,
+                rt_priority: None,
             },
         ];
         let s = log.summary(4.0, &units);
