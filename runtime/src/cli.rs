@@ -385,6 +385,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
     }
     match result {
         Ok(report) => {
+            eprintln!("palmflow: summary {}", serde_json::to_string(&report).unwrap_or_default());
             // operators that report (the task's `report`) print their own summary, loops included
             for u in report.units.iter().filter(|u| u.cycles.is_some() && report.operators.is_empty()) {
                 eprintln!(
