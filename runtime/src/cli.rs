@@ -387,7 +387,8 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
         Ok(report) => {
             eprintln!("palmflow: summary {}", serde_json::to_string(&report).unwrap_or_default());
             // operators that report (the task's `report`) print their own summary, loops included
-            for u in report.units.iter().filter(|u| u.cycles.is_some() && report.operators.is_empty()) {
+            let loops = if report.operators.is_empty() { &report.units[..] } else { &[] };
+            for u in loops.iter().filter(|u| u.cycles.is_some()) {
                 eprintln!(
                     "palmflow: loop `{}`: {} cycles, {} deadline misses, longest {:.0} us",
                     u.name,

@@ -20,7 +20,8 @@ pub struct SimGroundTruth {
     pub w_tray: [f64; 3],
     /// Number of valid contact entries.
     pub n_contacts: u32,
-    /// Body ids of each contact pair (simulator numbering).
+    /// Per contact entry: `[index of the pair in the scene's contact-pair list, points in contact]`
+    /// (the list order of the simulator's scene, e.g. `tray_supports.yaml`: 0, 1 the supports, 3 the EE disk).
     pub contact_bodies: [[u32; 2]; SIM_MAX_CONTACTS],
     /// Contact force on the first body of each pair, N, world.
     pub contact_force_w: [[f64; 3]; SIM_MAX_CONTACTS],
