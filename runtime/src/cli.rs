@@ -88,12 +88,22 @@ enum BenchWhat {
         /// Samples per measurement.
         #[arg(long, default_value_t = 2000)]
         samples: usize,
-        /// (internal) run as the echo peer of the Zenoh hop, listening on this endpoint.
+        /// Only these session setups of the cross-process hop (repeatable; default all: default,
+        /// batching_off_net_runtime, lowlatency_net_runtime).
+        #[arg(long)]
+        setup: Vec<String>,
+        /// (internal) run as one process of the cross-process hop.
+        #[arg(long, hide = true, value_enum)]
+        hop_role: Option<crate::bench::hop::Role>,
+        /// (internal) the echo peer's Zenoh endpoint.
+        #[arg(long, hide = true, default_value = "")]
+        hop_endpoint: String,
+        /// (internal) the session setup.
+        #[arg(long, hide = true, default_value = "default")]
+        hop_setup: String,
+        /// (internal) the core to pin to.
         #[arg(long, hide = true)]
-        echo_peer: Option<String>,
-        /// (internal) the echo peer's session settings.
-        #[arg(long, hide = true, default_value = "default_config")]
-        echo_setup: String,
+        hop_cpu: Option<usize>,
     },
 }
 
@@ -102,12 +112,30 @@ struct NetArgs {
     /// Zenoh endpoint of a running graph (repeatable; default tcp/127.0.0.1:7447).
     #[arg(long)]
     connect: Vec<String>,
+    /// Zenoh configuration key, `KEY:VALUE` with a JSON5 value, as the graph's processes use it
+    /// (repeatable), e.g. `transport/unicast/lowlatency:true`.
+    #[arg(long = "zenoh-cfg", value_parser = parse_zenoh_cfg)]
+    zenoh_cfg: Vec<(String, String)>,
 }
 
 impl NetArgs {
     fn session(&self) -> Result<zenoh::Session, crate::transport::TransportError> {
         let connect = if self.connect.is_empty() { vec![DEFAULT_ENDPOINT.to_string()] } else { self.connect.clone() };
-        crate::transport::open_session(&crate::transport::SessionConfig { connect, ..Default::default() })
+        crate::transport::open_session(&crate::transport::SessionConfig {
+            connect,
+            extra: self.zenoh_cfg.clone(),
+            ..Default::default()
+        })
+    }
+}
+
+/// `KEY:VALUE` of `--zenoh-cfg` (the key is a Zenoh config path, the value JSON5).
+fn parse_zenoh_cfg(s: &str) -> Result<(String, String), String> {
+    match s.split_once(':') {
+        Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => Ok((k.trim().into(), v.trim().into())),
+        _ => Err(format!(
+            "`{s}` is not KEY:VALUE (a Zenoh config path and a JSON5 value), e.g. transport/unicast/lowlatency:true"
+        )),
     }
 }
 
@@ -149,6 +177,10 @@ struct LaunchArgs {
     /// Zenoh endpoint to connect to (repeatable; overrides the machine's config file).
     #[arg(long)]
     connect: Vec<String>,
+    /// Zenoh configuration key, `KEY:VALUE` with a JSON5 value, applied over the machine's config
+    /// file (repeatable), e.g. `transport/unicast/lowlatency:true`.
+    #[arg(long = "zenoh-cfg", value_parser = parse_zenoh_cfg)]
+    zenoh_cfg: Vec<(String, String)>,
     /// No Zenoh session at all (in-process only; needs the whole graph in this process).
     #[arg(long)]
     no_zenoh: bool,
@@ -271,9 +303,17 @@ fn run(cli: Cli, reg: &Registry) -> ExitCode {
                 Err(e) => fail(e),
             }
         }),
-        Command::Bench { what: BenchWhat::Transport { json, samples, echo_peer, echo_setup } } => {
+        Command::Bench {
+            what: BenchWhat::Transport { json, samples, setup, hop_role, hop_endpoint, hop_setup, hop_cpu },
+        } => {
             init_logging();
-            crate::bench::transport_cli(json, samples, echo_peer, &echo_setup)
+            let role = hop_role.map(|role| crate::bench::RoleArgs {
+                role,
+                endpoint: hop_endpoint,
+                setup: hop_setup,
+                cpu: hop_cpu,
+            });
+            crate::bench::transport_cli(json, samples, &setup, role)
         }
         Command::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
@@ -348,7 +388,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
             listen: args.listen.clone(),
             connect: args.connect.clone(),
             lease_ns: graph.lease_ns,
-            ..Default::default()
+            extra: args.zenoh_cfg.clone(),
         };
         if cfg.file.is_none() && cfg.listen.is_empty() && cfg.connect.is_empty() {
             // one machine, no configuration: listen on loopback so monitors can attach

@@ -83,7 +83,9 @@ pub fn open_session(cfg: &SessionConfig) -> Result<Session, TransportError> {
             .map_err(|e| cerr("keep_alive", e))?;
     }
     for (k, v) in &cfg.extra {
-        config.insert_json5(k, v).map_err(|e| cerr(k, e))?;
+        config
+            .insert_json5(k, v)
+            .map_err(|e| cerr(&format!("key `{k}` = `{v}` (the value must be JSON5 of the key's type)"), e))?;
     }
     zenoh::open(config).wait().map_err(|e| TransportError::Open(e.to_string()))
 }

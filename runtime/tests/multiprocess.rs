@@ -21,6 +21,24 @@ fn two_machines_loopback_1khz_10s_no_loss() {
     assert_eq!(st["reordered"], 0);
 }
 
+/// The low-latency recipe of the README: Zenoh's low-latency transport on both processes
+/// (`--zenoh-cfg`) and the `net` runtime layout (`ZENOH_RUNTIME`); still no loss, in order.
+#[test]
+fn lowlatency_transport_and_net_runtime_no_loss() {
+    let dir = tmpdir("lowlatency");
+    let sink = dir.join("sink.txt");
+    let cfg =
+        ["--zenoh-cfg", "transport/unicast/lowlatency:true", "--zenoh-cfg", "transport/unicast/qos/enabled:false"];
+    let env = [("ZENOH_RUNTIME", palmflow_runtime::bench::hop::NET_RUNTIME)];
+    let (a, b) = run_pipeline_env(&cfg, &cfg, &sink, 3000, &env);
+    assert!(a.status.success(), "a: {}", stderr(&a));
+    assert!(b.status.success(), "b: {}", stderr(&b));
+    check_pipeline_output(&sink_lines(&sink), 3000, 3.0);
+    let st = &summary(&b)["streams"][0];
+    assert_eq!(st["received"], 3000);
+    assert_eq!(st["gaps"], 0);
+}
+
 #[test]
 fn moving_an_operator_gives_identical_output() {
     let dir = tmpdir("place");

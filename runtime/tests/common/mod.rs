@@ -24,7 +24,16 @@ pub fn tmpdir(name: &str) -> PathBuf {
 }
 
 pub fn spawn(args: &[&str]) -> Child {
-    Command::new(bin()).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+    spawn_env(args, &[])
+}
+
+pub fn spawn_env(args: &[&str], env: &[(&str, &str)]) -> Child {
+    let mut cmd = Command::new(bin());
+    cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.spawn().unwrap()
 }
 
 pub fn finish(child: Child) -> Output {
@@ -63,6 +72,17 @@ pub fn sink_lines(path: &Path) -> Vec<(u64, f64, f64)> {
 
 /// Runs the pipeline graph as two processes (machine a listening, b connecting).
 pub fn run_pipeline(extra_a: &[&str], extra_b: &[&str], sink: &Path, count: u64) -> (Output, Output) {
+    run_pipeline_env(extra_a, extra_b, sink, count, &[])
+}
+
+/// [`run_pipeline`] with environment variables for both processes.
+pub fn run_pipeline_env(
+    extra_a: &[&str],
+    extra_b: &[&str],
+    sink: &Path,
+    count: u64,
+    env: &[(&str, &str)],
+) -> (Output, Output) {
     let port = free_port();
     let g = graph("pipeline.yaml");
     let g = g.to_str().unwrap();
@@ -75,8 +95,8 @@ pub fn run_pipeline(extra_a: &[&str], extra_b: &[&str], sink: &Path, count: u64)
     let mut b: Vec<&str> =
         vec!["launch", g, "--machine", "b", "--connect", &listen, "--set", &count, "--set", &sink_set];
     b.extend_from_slice(extra_b);
-    let pa = spawn(&a);
-    let pb = spawn(&b);
+    let pa = spawn_env(&a, env);
+    let pb = spawn_env(&b, env);
     (finish(pa), finish(pb))
 }
 
