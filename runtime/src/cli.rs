@@ -184,8 +184,9 @@ struct LaunchArgs {
     /// No Zenoh session at all (in-process only; needs the whole graph in this process).
     #[arg(long)]
     no_zenoh: bool,
-    /// Record every stream produced by this process to this MCAP file (sorted by graph time;
-    /// default: `recording.mcap` in the run folder).
+    /// Record every stream produced by this process to this MCAP file (default: `recording.mcap`
+    /// in the run folder). Realtime graphs stream it to disk as they run; lockstep graphs write it
+    /// sorted by graph time at the end (byte-identical for identical runs).
     #[arg(long)]
     record: Option<PathBuf>,
     /// Run folder: the summary, the recording and the operators' reports. Default for lockstep

@@ -213,11 +213,6 @@ pub(crate) trait RemoteSink: Send {
     fn send(&mut self, bytes: &[u8]);
 }
 
-/// A tap that sees every published sample (in-process recording).
-pub(crate) trait Tap: Send + Sync {
-    fn record(&self, stream: &str, meta: SampleMeta, value: &dyn Any, erased: &Erased);
-}
-
 /// One output port of a local operator.
 pub(crate) struct OutPort {
     pub(crate) stream: String,
@@ -225,13 +220,14 @@ pub(crate) struct OutPort {
     pub(crate) seq: u64,
     pub(crate) local: Vec<(Arc<dyn Edge>, Arc<Signal>)>,
     pub(crate) remote: Option<Box<dyn RemoteSink>>,
-    pub(crate) tap: Option<Arc<dyn Tap>>,
+    /// The recorder's queue of this stream ([`crate::record::Recorder`]).
+    pub(crate) record: Option<Arc<dyn Edge>>,
     pub(crate) buf: Vec<u8>,
 }
 
 impl OutPort {
     pub(crate) fn new(stream: String, erased: Erased) -> OutPort {
-        OutPort { stream, erased, seq: 0, local: Vec::new(), remote: None, tap: None, buf: Vec::with_capacity(256) }
+        OutPort { stream, erased, seq: 0, local: Vec::new(), remote: None, record: None, buf: Vec::with_capacity(256) }
     }
 
     pub(crate) fn publish(&mut self, value: &dyn Any, stamp_ns: u64) {
@@ -250,8 +246,8 @@ impl OutPort {
                 }
             }
         }
-        if let Some(tap) = &self.tap {
-            tap.record(&self.stream, meta, value, &self.erased);
+        if let Some(queue) = &self.record {
+            queue.push(value, meta);
         }
     }
 }

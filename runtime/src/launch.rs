@@ -15,7 +15,7 @@ use zenoh::{Session, Wait};
 use crate::exec::{Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit};
 use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
-use crate::record::MemoryRecorder;
+use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
 use crate::transport::{self, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
 
@@ -95,6 +95,8 @@ pub struct LaunchReport {
     pub units: Vec<UnitSummary>,
     /// Streams received from other processes.
     pub streams: Vec<StreamReport>,
+    /// The recording of the streams produced here, if any.
+    pub recording: Option<RecordingSummary>,
     /// Wall time, s.
     pub wall_s: f64,
 }
@@ -157,7 +159,7 @@ pub struct Prepared {
     pub(crate) units: Vec<Unit>,
     pub(crate) promises: Arc<Promises>,
     pub(crate) lockstep: bool,
-    recorder: Option<Arc<MemoryRecorder>>,
+    recorder: Option<Recorder>,
     session: Option<Session>,
     keep: Vec<Box<dyn std::any::Any + Send>>,
     stats: Vec<(String, Arc<StreamStats>)>,
@@ -372,13 +374,12 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let promises = Arc::new(promises);
 
     // 5. recorder
-    let recorder = opts.record_path().map(|_| Arc::new(MemoryRecorder::default()));
-    if let Some(rec) = &recorder {
+    let mut recorder = opts.record_path().map(|p| Recorder::new(p, lockstep));
+    if let Some(rec) = &mut recorder {
         for (&oi, &(lu, m)) in &member_at {
             let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
             for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
-                rec.types.lock().unwrap_or_else(|e| e.into_inner()).insert(out.stream.clone(), kind.outputs[o].ty.name);
-                out.tap = Some(rec.clone() as Arc<dyn crate::exec::Tap>);
+                out.record = Some(rec.add(&out.stream, kind.outputs[o].ty.name, out.erased));
             }
         }
     }
@@ -606,6 +607,14 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
             )?;
         }
     }
+    if let Some(dir) = &opts.run_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| LaunchError::Plan(format!("cannot create the run folder {}: {e}", dir.display())))?;
+    }
+    let recording = match prep.recorder.take() {
+        Some(r) => Some(r.start(Box::new(|name| palmflow_messages::find_type(name).map(|t| (t.json_schema)())))?),
+        None => None,
+    };
     let stop = opts.stop.clone().unwrap_or_default();
     let ctx = Arc::new(RunCtx {
         lockstep: prep.lockstep,
@@ -664,17 +673,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
     if let Some(s) = prep.session.take() {
         let _ = s.close().wait();
     }
-    if let Some(dir) = &opts.run_dir {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| LaunchError::Plan(format!("cannot create the run folder {}: {e}", dir.display())))?;
-    }
-    if let (Some(rec), Some(path)) = (&prep.recorder, opts.record_path()) {
-        let mut samples = std::mem::take(&mut *rec.samples.lock().unwrap_or_else(|e| e.into_inner()));
-        samples.sort_by(|a, b| (a.log_time_ns, &a.topic, a.seq).cmp(&(b.log_time_ns, &b.topic, b.seq)));
-        crate::record::write_mcap(&path, &samples, &|name| {
-            palmflow_messages::find_type(name).map(|t| (t.json_schema)())
-        })?;
-    }
+    let recording = recording.map(|h| h.finish()).transpose()?;
     let units: Vec<UnitSummary> = ends
         .iter()
         .map(|e| {
@@ -712,6 +711,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         operators,
         units,
         streams,
+        recording,
         wall_s,
     };
     let text = serde_json::to_string_pretty(&report).unwrap_or_default();
@@ -739,7 +739,12 @@ pub struct Harness {
 impl Harness {
     /// The whole graph in this process, in-process edges only.
     pub fn new(graph: Graph, reg: &Registry) -> Result<Harness, LaunchError> {
-        let mut prep = prepare(graph, reg, &LaunchOptions::default())?;
+        Harness::with_options(graph, reg, &LaunchOptions::default())
+    }
+    /// Same with launch options (e.g. `record`: output ports then push into recorder queues, which
+    /// no writer drains here).
+    pub fn with_options(graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result<Harness, LaunchError> {
+        let mut prep = prepare(graph, reg, opts)?;
         for u in &mut prep.units {
             u.start_all()?;
         }

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use palmflow_messages::decode_header;
 use zenoh::{Session, Wait};
 
-use crate::record::{Recorded, write_mcap};
+use crate::record::{McapSink, Recorded};
 use crate::registry::Registry;
 use crate::transport::{TransportError, live_tokens};
 
@@ -208,21 +208,27 @@ pub fn record(
     }
     drop(tx);
     let start = Instant::now();
-    let mut samples = Vec::new();
-    while !done(&limits, samples.len() as u64, start, stop) {
+    let schemas: Vec<(&'static str, fn() -> serde_json::Value)> =
+        reg.messages().iter().map(|t| (t.name, t.json_schema)).collect();
+    let mut sink = McapSink::create(
+        path,
+        Box::new(move |name| schemas.iter().find(|(n, _)| *n == name).map(|(_, schema)| schema())),
+    )?;
+    let mut n = 0;
+    while !done(&limits, n, start, stop) {
         let Ok((key, bytes, _)) = rx.recv_timeout(Duration::from_millis(50)) else { continue };
         if let Ok((ty, seq, stamp, value)) = decode_json(reg, &bytes) {
-            samples.push(Recorded {
+            sink.write(&Recorded {
                 topic: key,
                 type_name: ty,
                 seq,
                 log_time_ns: stamp,
                 json: serde_json::to_vec(&value).unwrap_or_default(),
-            });
+            })?;
+            n += 1;
         }
     }
     drop(subs);
-    let n = samples.len() as u64;
-    write_mcap(path, &samples, &|name| reg.message(name).map(|t| (t.json_schema)()))?;
+    sink.finish()?;
     Ok(n)
 }

@@ -1,21 +1,35 @@
-//! A loop tick (four operators, in-process edges) allocates nothing after warm-up.
+//! A loop tick (four operators, in-process edges) allocates nothing after warm-up, also while it
+//! records its streams.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
+/// Counts the allocations of each thread (tests run in parallel threads of one process).
 struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// Allocations made by this thread so far.
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -23,29 +37,47 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-#[test]
-fn loop_tick_allocates_nothing() {
+fn four_op_loop(clock: &str, opts: &palmflow_runtime::launch::LaunchOptions) -> palmflow_runtime::launch::Harness {
     let mut reg = palmflow_runtime::Registry::new();
     palmflow_runtime::toy::register(&mut reg);
-    let g = palmflow_runtime::graph::load(
-        std::path::Path::new("bench.yaml"),
-        palmflow_runtime::bench::FOUR_OP_LOOP,
-        &reg,
-        &Default::default(),
-    )
-    .unwrap();
-    let mut h = palmflow_runtime::launch::Harness::new(g, &reg).unwrap();
-    let step = |h: &mut palmflow_runtime::launch::Harness, k: u64| {
+    let yaml = palmflow_runtime::bench::FOUR_OP_LOOP.replace("clock: lockstep", &format!("clock: {clock}"));
+    let g =
+        palmflow_runtime::graph::load(std::path::Path::new("bench.yaml"), &yaml, &reg, &Default::default()).unwrap();
+    palmflow_runtime::launch::Harness::with_options(g, &reg, opts).unwrap()
+}
+
+fn allocations_in(h: &mut palmflow_runtime::launch::Harness, warm_up: u64, measured: u64) -> u64 {
+    let mut step = |k: u64| {
         h.activate("plant", k * 1_000_000).unwrap();
         h.activate("control", k * 1_000_000).unwrap();
     };
-    for k in 0..100 {
-        step(&mut h, k);
+    for k in 0..warm_up {
+        step(k);
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
-    for k in 100..2100 {
-        step(&mut h, k);
+    let before = allocs();
+    for k in warm_up..warm_up + measured {
+        step(k);
     }
-    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    allocs() - before
+}
+
+/// Recording a realtime graph: every output port copies its samples into a recorder queue of
+/// preallocated, recycled slots. Nothing drains the queues here, so past 4096 samples they drop
+/// their oldest (the writer fell behind): that path allocates nothing either.
+#[test]
+fn loop_tick_with_recording_allocates_nothing() {
+    let opts = palmflow_runtime::launch::LaunchOptions {
+        record: Some(std::env::temp_dir().join("palmflow-zero-alloc-never-written.mcap")),
+        ..Default::default()
+    };
+    let mut h = four_op_loop("realtime", &opts);
+    let n = allocations_in(&mut h, 100, 6000);
+    assert_eq!(n, 0, "{n} allocations in 6000 plant steps + loop ticks with recording");
+}
+
+#[test]
+fn loop_tick_allocates_nothing() {
+    let mut h = four_op_loop("lockstep", &Default::default());
+    let n = allocations_in(&mut h, 100, 2000);
     assert_eq!(n, 0, "{n} allocations in 2000 plant steps + loop ticks");
 }
