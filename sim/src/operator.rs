@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use crate::camera::{Camera, CameraParams, FrameClock, MonoImage, SceneParams, render_scene};
 use crate::{NV, Sim};
-use palmflow_messages::{Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimGroundTruth, TaskStatus, TrayPose};
+use palmflow_messages::{Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth, TaskStatus, TrayPose};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };
@@ -189,12 +189,22 @@ impl Operator for SimOp {
         gt.q_tray_wxyz = q_wxyz;
         gt.v_tray = v_tray.into();
         gt.w_tray = w_tray.into();
-        let n = pairs.len().min(SIM_MAX_CONTACTS);
-        gt.n_contacts = n as u32;
-        for (k, pair) in pairs.iter().take(n).enumerate() {
-            gt.contact_bodies[k] = [k as u32, pair.active_points as u32];
-            gt.contact_force_w[k] = pair.force_w.into();
+        let mut n = 0;
+        gt.contacts_omitted = 0;
+        for pair in pairs.iter().filter(|p| p.active_points > 0) {
+            if n == SIM_MAX_CONTACTS {
+                gt.contacts_omitted += 1;
+                continue;
+            }
+            gt.contacts[n] = SimContact {
+                a: body(pair.kinds[0]),
+                b: body(pair.kinds[1]),
+                points: pair.active_points as u32,
+                force_w: pair.force_w.into(),
+            };
+            n += 1;
         }
+        gt.n_contacts = n as u32;
 
         if let Some(period) = self.mocap_period_ns
             && now_ns >= self.next_mocap_ns
@@ -221,5 +231,19 @@ impl Operator for SimOp {
             out.data.extend_from_slice(&img.data);
         }
         Ok(())
+    }
+}
+
+/// The message's name of a geom kind.
+fn body(k: crate::GeomKind) -> SimBody {
+    use crate::GeomKind as G;
+    match k {
+        G::Other => SimBody::Other,
+        G::Tray => SimBody::Tray,
+        G::EeDisk => SimBody::EeDisk,
+        G::ArmLink => SimBody::ArmLink,
+        G::Support => SimBody::Support,
+        G::Wall => SimBody::Wall,
+        G::Floor => SimBody::Floor,
     }
 }

@@ -34,7 +34,7 @@ use crate::body::MassProperties;
 use crate::error::SimError;
 use crate::geometry::Shape;
 use crate::solver::{ArmVec, NV, SolverParams};
-use crate::world::{ArmConfig, BodyConfig, ContactPair, Geom, Owner, ScheduledWrench, Sim, SimConfig};
+use crate::world::{ArmConfig, BodyConfig, ContactPair, Geom, GeomKind, Owner, ScheduledWrench, Sim, SimConfig};
 
 /// Top level of a scene file.
 #[derive(Debug, Deserialize)]
@@ -501,7 +501,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         w_w: v3(&t.angular_velocity),
     }];
     let tray_geom = geoms.len();
-    geoms.push(Geom::new("tray", tray_shape, Owner::Body(0), x_tray_geom));
+    geoms.push(Geom::new("tray", tray_shape, Owner::Body(0), x_tray_geom).with_kind(GeomKind::Tray));
 
     // Statics.
     let mut statics = Vec::new(); // (geom index, mu with tray)
@@ -509,14 +509,14 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let mu = friction(file, "friction.tray_supports", s.friction.tray_supports, "supports")?;
         for (name, shape, x) in static_boxes(file, "supports.urdf", base, &sup.urdf)? {
             statics.push((geoms.len(), mu));
-            geoms.push(Geom::new(&name, shape, Owner::Static, x));
+            geoms.push(Geom::new(&name, shape, Owner::Static, x).with_kind(GeomKind::Support));
         }
     }
     if let Some(w) = &s.wall {
         let mu = friction(file, "friction.tray_wall", s.friction.tray_wall, "wall")?;
         for (name, shape, x) in static_boxes(file, "wall.urdf", base, &w.urdf)? {
             statics.push((geoms.len(), mu));
-            geoms.push(Geom::new(&name, shape, Owner::Static, x));
+            geoms.push(Geom::new(&name, shape, Owner::Static, x).with_kind(GeomKind::Wall));
         }
     }
     let robot_statics: Vec<usize> = statics.iter().map(|s| s.0).collect();
@@ -529,7 +529,8 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
             Shape::Cuboid { half_extents: Vector3::new(3.0, 3.0, 0.05) },
             Owner::Static,
             Isometry3::translation(0.0, 0.0, fl.height - 0.05),
-        ));
+        )
+        .with_kind(GeomKind::Floor));
     }
     for &(g, mu) in &statics {
         pairs.push(ContactPair { name: format!("tray/{}", geoms[g].name), a: tray_geom, b: g, mu });
@@ -604,7 +605,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         let (disk_shape, x_disk) = link_cylinder(file, "robot.urdf", &model, &urdf, &r.ee_frame)?;
         let mut frames = vec![r.ee_frame.clone()];
         let disk_geom = geoms.len();
-        geoms.push(Geom::new("ee_disk", disk_shape, Owner::Link(0), x_disk));
+        geoms.push(Geom::new("ee_disk", disk_shape, Owner::Link(0), x_disk).with_kind(GeomKind::EeDisk));
         pairs.push(ContactPair { name: "tray/ee_disk".into(), a: tray_geom, b: disk_geom, mu: mu_ee });
         for &g in &robot_statics {
             pairs.push(ContactPair { name: format!("ee_disk/{}", geoms[g].name), a: disk_geom, b: g, mu: mu_robot });
@@ -624,7 +625,8 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
                     Shape::Capsule { a: v3(a), b: v3(b), radius: *rad },
                     Owner::Link(fi),
                     Isometry3::identity(),
-                ));
+                )
+                .with_kind(GeomKind::ArmLink));
                 for &g in &robot_statics {
                     pairs.push(ContactPair {
                         name: format!("{link}#{li}/{}", geoms[g].name),

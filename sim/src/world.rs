@@ -31,6 +31,8 @@ pub struct Geom {
     pub name: String,
     pub shape: Shape,
     pub owner: Owner,
+    /// What the geom is in the scene (contact results name pairs by it).
+    pub kind: GeomKind,
     /// Pose of the shape in its owner's frame (the world for statics).
     pub x_owner_geom: Isometry3<f64>,
     pub(crate) parry: ParryShape,
@@ -38,8 +40,34 @@ pub struct Geom {
 
 impl Geom {
     pub fn new(name: &str, shape: Shape, owner: Owner, x_owner_geom: Isometry3<f64>) -> Geom {
-        Geom { name: name.to_string(), parry: ParryShape::new(&shape), shape, owner, x_owner_geom }
+        Geom { name: name.to_string(), parry: ParryShape::new(&shape), shape, owner, kind: GeomKind::Other, x_owner_geom }
     }
+    /// The same geom, of kind `kind`.
+    pub fn with_kind(mut self, kind: GeomKind) -> Geom {
+        self.kind = kind;
+        self
+    }
+}
+
+/// What a geom is in the task's scene, by the scene section that made it: a stable identity for
+/// contact results, whatever the order of the pairs or the names in the URDFs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GeomKind {
+    /// Not made by a scene file.
+    #[default]
+    Other,
+    /// The tray (`tray:`).
+    Tray,
+    /// The EE disk (`robot:`).
+    EeDisk,
+    /// A collision capsule of an arm link (`robot.link_collisions`).
+    ArmLink,
+    /// A box of the supports (`supports:`).
+    Support,
+    /// A box of the wall (`wall:`).
+    Wall,
+    /// The floor (`floor:`).
+    Floor,
 }
 
 /// A pair of geoms that may touch, with its Coulomb friction coefficient.
@@ -111,6 +139,8 @@ pub struct SimConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairReport {
     pub name: String,
+    /// Kinds of geoms a and b.
+    pub kinds: [GeomKind; 2],
     /// Total force on geom a from geom b [N, world] (impulse / step).
     pub force_w: Vector3<f64>,
     /// Total moment of those forces about the world origin [N m, world].
@@ -228,6 +258,7 @@ impl Sim {
             .iter()
             .map(|p| PairReport {
                 name: p.name.clone(),
+                kinds: [cfg.geoms[p.a].kind, cfg.geoms[p.b].kind],
                 force_w: Vector3::zeros(),
                 torque_w: Vector3::zeros(),
                 active_points: 0,

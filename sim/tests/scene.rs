@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use palmflow_model::{Data, gravity};
-use palmflow_sim::{Sim, SimError};
+use palmflow_sim::{GeomKind, Sim, SimError};
 
 fn scenes() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/scenes")
@@ -64,6 +64,10 @@ fn tray_supports_scene_starts_in_equilibrium() {
     let f: f64 = sim.contact_pairs().iter().map(|p| p.force_w.z).sum();
     assert!((f - 9.81).abs() < 1e-6, "supports carry {f} N");
     assert_eq!(sim.pair("tray/ee_disk").unwrap().active_points, 0);
+    // the pairs in contact are named by their bodies: the tray on the two support boxes
+    let touching: Vec<[GeomKind; 2]> =
+        sim.contact_pairs().iter().filter(|p| p.active_points > 0).map(|p| p.kinds).collect();
+    assert_eq!(touching, [[GeomKind::Tray, GeomKind::Support]; 2]);
 }
 
 #[test]
@@ -81,6 +85,10 @@ fn tray_wall_scene_loads_tray_balanced_on_palm() {
     assert!(palm.active_points >= 3, "{palm:?}");
     assert!((palm.force_w - Vector3::new(0.0, 0.0, 9.81)).norm() < 1e-4, "{palm:?}");
     assert_eq!(sim.pair("tray/wall").unwrap().active_points, 0);
+    // same kinds whatever the pair order of the scene (the wall adds pairs before the palm's)
+    assert_eq!(palm.kinds, [GeomKind::Tray, GeomKind::EeDisk]);
+    assert_eq!(sim.pair("tray/wall").unwrap().kinds, [GeomKind::Tray, GeomKind::Wall]);
+    assert_eq!(sim.pair("ee_disk/wall").unwrap().kinds, [GeomKind::EeDisk, GeomKind::Wall]);
 }
 
 fn scene_err(text: &str) -> SimError {

@@ -26,7 +26,7 @@ pub use joint_torque::JointTorque;
 pub use lcs_state::{LCS_STATE_DIM, LcsState};
 pub use loop_diagnostics::LoopDiagnostics;
 pub use osc_diagnostics::OscDiagnostics;
-pub use sim_ground_truth::{SIM_MAX_CONTACTS, SimGroundTruth};
+pub use sim_ground_truth::{SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth};
 pub use solve_status::SolveStatus;
 pub use target::Target;
 pub use task_status::{TASK_MAX_PHASES, TaskOutcome, TaskStatus};

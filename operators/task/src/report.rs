@@ -9,8 +9,8 @@
 //!
 //! The tray estimate error pairs each `state` (`x[7..10]` tray position, `x[16..19]` tray linear
 //! velocity of the 19-dim LCS layout) with the `truth` of the same stamp. Contact forces come
-//! from the simulator's contact pairs (`contact_bodies[k][0]` is the pair's index in the scene's
-//! pair order; [`ContactPairs`] says which are the EE disk and the supports).
+//! from the simulator's pairs in contact, named by their bodies (`SimContact::a`, `b`): the tray
+//! with the EE disk, the tray with the supports, whatever the scene.
 //!
 //! Buffers are sized once for [`RESERVED_SIM_S`] of graph time; a longer run thins them (every
 //! other row, twice the period), so memory stays bounded. The report is not in the 1 kHz loop.
@@ -18,7 +18,9 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
-use palmflow_messages::{C3Diagnostics, FrankaStatus, LcsState, SIM_MAX_CONTACTS, SimGroundTruth, Target, TaskStatus};
+use palmflow_messages::{
+    C3Diagnostics, FrankaStatus, LcsState, SIM_MAX_CONTACTS, SimBody, SimGroundTruth, Target, TaskStatus,
+};
 use palmflow_runtime::launch::UnitSummary;
 use palmflow_runtime::{Input, Io, Operator, OperatorError, ParamCheck, Params, PortDecl, RunEnd, Setup, input};
 use serde::{Deserialize, Serialize};
@@ -36,56 +38,23 @@ const MAX_TARGET_STEPS: usize = 64;
 /// Samples of one stream waiting for the other's sample of the same stamp.
 const PAIR_WINDOW: usize = 256;
 
-/// Which of the simulator's contact pairs are which (indices in the scene's pair order, as
-/// reported in `SimGroundTruth::contact_bodies[k][0]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactPairs {
-    /// The EE disk on the tray. Default `[3]` (`tray/ee_disk` of
-    /// `models/scenes/tray_supports.yaml`, after `tray/support_left`, `tray/support_right`,
-    /// `tray/floor`).
-    pub ee_tray: Vec<u32>,
-    /// The supports on the tray. Default `[0, 1]`.
-    pub tray_supports: Vec<u32>,
-}
-
-impl Default for ContactPairs {
-    fn default() -> Self {
-        Self { ee_tray: vec![3], tray_supports: vec![0, 1] }
-    }
-}
-
 /// Parameters of the `report` operator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReportParams {
     /// Rate of the plotted series, Hz of graph time. Default 100.
     pub plot_rate_hz: f64,
-    /// Labels of the contact forces. Defaults: the tray-supports scene.
-    pub contacts: ContactPairs,
 }
 
 impl Default for ReportParams {
     fn default() -> Self {
-        Self { plot_rate_hz: 100.0, contacts: ContactPairs::default() }
+        Self { plot_rate_hz: 100.0 }
     }
 }
 
 impl Params for ReportParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.in_range("plot_rate_hz", self.plot_rate_hz, 0.1, 10_000.0);
-        for (field, ids) in
-            [("contacts.ee_tray", &self.contacts.ee_tray), ("contacts.tray_supports", &self.contacts.tray_supports)]
-        {
-            for id in ids {
-                check.require(
-                    (*id as usize) < SIM_MAX_CONTACTS,
-                    field,
-                    "pair indices are below 8 (the ground truth's contact slots)",
-                    id,
-                );
-            }
-        }
     }
 }
 
@@ -334,7 +303,6 @@ type TrayPv = [f64; 6];
 /// Everything the report records of a run; plain data, fed message by message.
 #[derive(Debug, Clone)]
 pub struct RunLog {
-    contacts: ContactPairs,
     status: Option<TaskStatus>,
     franka: FrankaStatus,
     targets: Vec<TargetStep>,
@@ -375,17 +343,22 @@ fn split_force(f: [f64; 3], n: [f64; 3]) -> (f64, f64) {
     (fn_, norm3([f[0] - fn_ * n[0], f[1] - fn_ * n[1], f[2] - fn_ * n[2]]))
 }
 
-/// The labelled contact forces on the tray of one ground-truth sample.
-pub fn contact_forces(gt: &SimGroundTruth, pairs: &ContactPairs) -> ContactForces {
+/// The contact forces on the tray from the EE disk and from the supports, in one ground-truth
+/// sample (pairs named by their bodies; a force on the other body counts with its sign flipped).
+pub fn contact_forces(gt: &SimGroundTruth) -> ContactForces {
     let (mut ee, mut sup) = ([0.0; 3], [0.0; 3]);
-    for k in 0..(gt.n_contacts as usize).min(SIM_MAX_CONTACTS) {
-        let id = gt.contact_bodies[k][0];
-        let f = gt.contact_force_w[k];
-        for (sum, ids) in [(&mut ee, &pairs.ee_tray), (&mut sup, &pairs.tray_supports)] {
-            if ids.contains(&id) {
-                (0..3).for_each(|a| sum[a] += f[a]);
-            }
-        }
+    for c in &gt.contacts[..(gt.n_contacts as usize).min(SIM_MAX_CONTACTS)] {
+        let (other, sign) = match (c.a, c.b) {
+            (SimBody::Tray, other) => (other, 1.0),
+            (other, SimBody::Tray) => (other, -1.0),
+            _ => continue,
+        };
+        let sum = match other {
+            SimBody::EeDisk => &mut ee,
+            SimBody::Support => &mut sup,
+            _ => continue,
+        };
+        (0..3).for_each(|i| sum[i] += sign * c.force_w[i]);
     }
     let n = tray_z_axis(gt.q_tray_wxyz);
     let (ee_n, ee_t) = split_force(ee, n);
@@ -402,7 +375,6 @@ impl RunLog {
     pub fn new(params: &ReportParams) -> Self {
         let r = params.plot_rate_hz;
         Self {
-            contacts: params.contacts.clone(),
             status: None,
             franka: FrankaStatus::default(),
             targets: Vec::with_capacity(MAX_TARGET_STEPS),
@@ -464,7 +436,7 @@ impl RunLog {
     pub fn on_truth(&mut self, gt: &SimGroundTruth) {
         self.saw(gt.stamp_ns);
         self.p_tray_true.push(gt.stamp_ns, gt.p_tray);
-        self.forces.push(gt.stamp_ns, contact_forces(gt, &self.contacts));
+        self.forces.push(gt.stamp_ns, contact_forces(gt));
         let [p, v] = [gt.p_tray, gt.v_tray];
         if let Some((t, est, tru)) = self.pairer.push_b(gt.stamp_ns, [p[0], p[1], p[2], v[0], v[1], v[2]]) {
             self.on_pair(t, &est, &tru);
@@ -818,7 +790,7 @@ impl Operator for ReportOp {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use palmflow_messages::TaskOutcome;
+    use palmflow_messages::{SimContact, TaskOutcome};
 
     #[test]
     fn percentile_is_nearest_rank() {
@@ -883,7 +855,7 @@ mod tests {
         assert!(t.rows().len() <= 10 && t.rows().last().unwrap().1 >= 90);
     }
 
-    fn truth(t_ns: u64, p: [f64; 3], v: [f64; 3], forces: &[(u32, [f64; 3])]) -> SimGroundTruth {
+    fn truth(t_ns: u64, p: [f64; 3], v: [f64; 3], forces: &[(SimBody, SimBody, [f64; 3])]) -> SimGroundTruth {
         let mut g = SimGroundTruth {
             stamp_ns: t_ns,
             p_tray: p,
@@ -892,9 +864,8 @@ mod tests {
             ..Default::default()
         };
         g.n_contacts = forces.len() as u32;
-        for (k, (id, f)) in forces.iter().enumerate() {
-            g.contact_bodies[k] = [*id, 1];
-            g.contact_force_w[k] = *f;
+        for (k, (a, b, f)) in forces.iter().enumerate() {
+            g.contacts[k] = SimContact { a: *a, b: *b, points: 1, force_w: *f };
         }
         g
     }
@@ -909,22 +880,29 @@ mod tests {
     }
 
     #[test]
-    fn contact_forces_are_labelled_by_pair_and_split_along_the_tray_normal() {
-        let pairs = ContactPairs::default();
+    fn contact_forces_are_labelled_by_body_and_split_along_the_tray_normal() {
+        use SimBody::*;
         let g = truth(
             0,
             [0.0; 3],
             [0.0; 3],
-            &[(0, [0.5, 0.0, 2.0]), (1, [0.0, 0.0, 3.0]), (2, [0.0, 0.0, 100.0]), (3, [0.0, 0.4, 5.0])],
+            &[
+                (Tray, Support, [0.5, 0.0, 2.0]),
+                (Tray, Support, [0.0, 0.0, 3.0]),
+                (Tray, Floor, [0.0, 0.0, 100.0]),
+                (EeDisk, Support, [0.0, 0.0, 50.0]),
+                (Tray, EeDisk, [0.0, 0.4, 4.0]),
+                (EeDisk, Tray, [0.0, 0.0, -1.0]),
+            ],
         );
-        let f = contact_forces(&g, &pairs);
+        let f = contact_forces(&g);
         assert_eq!((f.supports_normal_n, f.supports_tangential_n), (5.0, 0.5));
-        assert!((f.ee_tray_normal_n - 5.0).abs() < 1e-12 && (f.ee_tray_tangential_n - 0.4).abs() < 1e-12);
+        assert!((f.ee_tray_normal_n - 5.0).abs() < 1e-12 && (f.ee_tray_tangential_n - 0.4).abs() < 1e-12, "{f:?}");
         // Tilted tray (90 deg about x): its z axis is world -y, so a world-z force is all tangential.
-        let mut g = truth(0, [0.0; 3], [0.0; 3], &[(3, [0.0, 0.0, 5.0])]);
+        let mut g = truth(0, [0.0; 3], [0.0; 3], &[(Tray, EeDisk, [0.0, 0.0, 5.0])]);
         let h = std::f64::consts::FRAC_1_SQRT_2;
         g.q_tray_wxyz = [h, h, 0.0, 0.0];
-        let f = contact_forces(&g, &pairs);
+        let f = contact_forces(&g);
         assert!(f.ee_tray_normal_n.abs() < 1e-12 && (f.ee_tray_tangential_n - 5.0).abs() < 1e-12, "{f:?}");
     }
 
@@ -937,9 +915,9 @@ mod tests {
             let t = i * 1_000_000;
             let p = [0.7 - 1e-4 * i as f64, 0.0, 0.485];
             let forces = if i < 1500 {
-                [(0, [0.0, 0.0, 4.9]), (1, [0.0, 0.0, 4.9])]
+                [(SimBody::Tray, SimBody::Support, [0.0, 0.0, 4.9]), (SimBody::Tray, SimBody::Support, [0.0, 0.0, 4.9])]
             } else {
-                [(3, [0.0, 0.0, 9.81]), (5, [0.0; 3])]
+                [(SimBody::Tray, SimBody::EeDisk, [0.0, 0.0, 9.81]), (SimBody::EeDisk, SimBody::Floor, [0.0; 3])]
             };
             let g = truth(t, p, [0.0; 3], &forces);
             let s =
@@ -1095,11 +1073,8 @@ mod tests {
     #[test]
     fn params_are_checked() {
         let mut check = ParamCheck::default();
-        ReportParams { plot_rate_hz: f64::NAN, ..Default::default() }.validate(&mut check);
-        let p =
-            ReportParams { contacts: ContactPairs { ee_tray: vec![8], tray_supports: vec![0] }, ..Default::default() };
-        p.validate(&mut check);
+        ReportParams { plot_rate_hz: f64::NAN }.validate(&mut check);
         let fields: Vec<&str> = check.issues().iter().map(|i| i.field.as_str()).collect();
-        assert_eq!(fields, ["plot_rate_hz", "contacts.ee_tray"]);
+        assert_eq!(fields, ["plot_rate_hz"]);
     }
 }
