@@ -487,14 +487,17 @@ impl Unit {
         if r.is_err() {
             ctx.stop.store(true, Ordering::Release);
         }
-        let report = UnitReport {
+        let diag = self.timing.as_ref().map(|t| &t.diag);
+        let report = crate::launch::UnitSummary {
             name: self.name.clone(),
             overflowed: self
                 .members
                 .iter()
                 .flat_map(|m| m.in_edges.iter().flatten().map(|(e, _)| e.overflowed()))
                 .sum(),
-            loop_diag: self.timing.as_ref().map(|t| t.diag.clone()),
+            cycles: diag.map(|d| d.cycles),
+            deadline_misses: diag.map(|d| d.deadline_misses),
+            max_cycle_ns: diag.map(|d| d.max_cycle_ns),
             rt_priority: self.timing.as_ref().and_then(|t| t.rt_applied),
         };
         let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();
@@ -587,20 +590,8 @@ impl Unit {
 
 /// How a unit ended.
 pub(crate) struct UnitEnd {
-    pub(crate) report: UnitReport,
+    pub(crate) report: crate::launch::UnitSummary,
     pub(crate) result: Result<(), OperatorError>,
     pub(crate) ops: Vec<(String, Box<dyn DynOperator>)>,
 }
 
-/// What a unit reports when it ends.
-#[derive(Debug, Clone)]
-pub struct UnitReport {
-    /// Unit (loop or operator) name.
-    pub name: String,
-    /// Samples dropped from full input queues.
-    pub overflowed: u64,
-    /// Loop timing, for loop groups.
-    pub loop_diag: Option<LoopDiagnostics>,
-    /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
-    pub rt_priority: Option<u8>,
-}

@@ -674,20 +674,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         let _ = s.close().wait();
     }
     let recording = recording.map(|h| h.finish()).transpose()?;
-    let units: Vec<UnitSummary> = ends
-        .iter()
-        .map(|e| {
-            let r = &e.report;
-            UnitSummary {
-                name: r.name.clone(),
-                overflowed: r.overflowed,
-                cycles: r.loop_diag.as_ref().map(|d| d.cycles),
-                deadline_misses: r.loop_diag.as_ref().map(|d| d.deadline_misses),
-                max_cycle_ns: r.loop_diag.as_ref().map(|d| d.max_cycle_ns),
-                rt_priority: r.rt_priority,
-            }
-        })
-        .collect();
+    let units: Vec<UnitSummary> = ends.iter().map(|e| e.report.clone()).collect();
     let error = first_err.as_ref().map(|e| e.to_string());
     let wall_s = started.elapsed().as_secs_f64();
     let mut operators = BTreeMap::new();
