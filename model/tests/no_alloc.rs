@@ -3,57 +3,15 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use palmflow_alloc_count::{Counting, count};
 
 use nalgebra::{Matrix6xX, Vector3};
 use palmflow_model::{
     Data, PANDA_REFLECTED_INERTIA, ReferenceFrame, aba, crba, forward_kinematics, gravity, nonlinear_effects, rnea,
 };
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Runs `f` and returns how many allocations it made on this thread.
-fn count<F: FnMut()>(mut f: F) -> usize {
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::SeqCst)
-}
+static A: Counting = Counting;
 
 #[test]
 fn dynamics_and_kinematics_allocate_nothing_after_warm_up() {
@@ -87,7 +45,7 @@ fn dynamics_and_kinematics_allocate_nothing_after_warm_up() {
             assert!(rnea(&model, data, &q[1..], &v, &a).is_err());
         };
         tick(&mut data); // warm-up
-        let n = count(|| {
+        let (_, n) = count(|| {
             for _ in 0..10 {
                 tick(&mut data);
             }
@@ -95,6 +53,6 @@ fn dynamics_and_kinematics_allocate_nothing_after_warm_up() {
         assert_eq!(n, 0, "{}: {n} allocations in 10 ticks", model.name());
         assert!(sink.is_finite());
         // The counter works: an allocation is seen.
-        assert!(count(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+        assert!(count(|| drop(std::hint::black_box(vec![1u8; 16]))).1 >= 1);
     }
 }

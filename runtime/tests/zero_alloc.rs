@@ -1,38 +1,7 @@
 //! A loop tick (four operators, in-process edges) allocates nothing after warm-up, also while it
 //! records its streams.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-/// Counts the allocations of each thread (tests run in parallel threads of one process).
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn count() {
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-/// Allocations made by this thread so far.
-fn allocs() -> u64 {
-    ALLOCS.with(Cell::get)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+use palmflow_alloc_count::{Counting, allocations};
 
 #[global_allocator]
 static A: Counting = Counting;
@@ -54,11 +23,11 @@ fn allocations_in(h: &mut palmflow_runtime::launch::Harness, warm_up: u64, measu
     for k in 0..warm_up {
         step(k);
     }
-    let before = allocs();
+    let before = allocations();
     for k in warm_up..warm_up + measured {
         step(k);
     }
-    allocs() - before
+    allocations() - before
 }
 
 /// Recording a realtime graph: every output port copies its samples into a recorder queue of

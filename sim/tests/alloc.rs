@@ -1,22 +1,10 @@
 //! A simulator step allocates nothing after warm-up (counting global allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
+use palmflow_alloc_count::{Counting, allocations};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use palmflow_sim::Sim;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
 #[global_allocator]
 static A: Counting = Counting;
 
@@ -57,9 +45,9 @@ fn sim_step_allocates_nothing_after_warm_up() {
         }
     };
     run(&mut sim, 200, 0);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     run(&mut sim, 800, 200);
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocations();
     let palm = sim.pair("tray/ee_disk").unwrap().active_points;
     let sup: usize =
         sim.contact_pairs().iter().filter(|p| p.name.starts_with("tray/support")).map(|p| p.active_points).sum();

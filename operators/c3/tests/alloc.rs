@@ -2,32 +2,14 @@
 //! allocates nothing: counted by a global allocator.
 #![allow(clippy::needless_range_loop)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use palmflow_alloc_count::{Counting, allocations};
 
 use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
 use palmflow_c3::target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: Counting = Counting;
 
 #[test]
 fn warm_c3plus_step_with_the_riccati_backend_allocates_nothing() {
@@ -57,9 +39,9 @@ fn warm_c3plus_step_with_the_riccati_backend_allocates_nothing() {
     }
     for round in 0..3 {
         for (i, x) in states.iter().enumerate() {
-            let before = ALLOCS.load(Ordering::Relaxed);
+            let before = allocations();
             let plan = c.step(x, &targets[i], 0.1 + 0.01 * (round * 3 + i) as f64, 0.002).unwrap();
-            let after = ALLOCS.load(Ordering::Relaxed);
+            let after = allocations();
             assert!(plan.status.has_plan());
             assert_eq!(after - before, 0, "state {i}: {} allocations in a warm step", after - before);
         }

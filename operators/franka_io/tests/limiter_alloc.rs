@@ -1,21 +1,9 @@
 //! The limiter allocates nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use palmflow_alloc_count::{Counting, allocations};
 
 use palmflow_franka_io::{FrankaLimits, Limiter, NJ};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
 #[global_allocator]
 static A: Counting = Counting;
 
@@ -23,7 +11,7 @@ static A: Counting = Counting;
 fn limiter_apply_allocates_nothing() {
     let mut l = Limiter::new(FrankaLimits::default(), &[0.0; NJ]).unwrap();
     let v = [3.0; NJ];
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut acc = 0.0;
     for k in 0..1000 {
         let cmd = [k as f64 * 0.3; NJ];
@@ -34,7 +22,7 @@ fn limiter_apply_allocates_nothing() {
         };
         acc += l.apply(c, &v).0[0];
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "limiter allocated");
 }

@@ -1,46 +1,24 @@
 //! Zero allocations per tick after warm-up (dense backend): a counting global allocator around
 //! tracking, hold, trajectory updates (accepted and rejected), binding torque limits and the
-//! failure fallbacks. One test function, so no other test thread allocates meanwhile.
+//! failure fallbacks (allocations are counted on the test thread only).
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use palmflow_alloc_count::{Counting, allocations};
 
 use common::{AbaPlant, DT_S, Q_INIT, panda_with_disk};
 use nalgebra::Vector3;
 use palmflow_osc::{DenseSolver, EeTrajectory, Osc, OscParams, OscStatus, QpSolution};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocs() -> usize {
-    ALLOCS.load(Ordering::SeqCst)
-}
+static A: Counting = Counting;
 
 #[test]
 fn osc_tick_allocates_nothing_after_warm_up() {
     // The counter sees allocations.
-    let b = allocs();
+    let b = allocations();
     std::hint::black_box(Vec::<u8>::with_capacity(8));
-    assert!(allocs() > b);
+    assert!(allocations() > b);
 
     let params = OscParams {
         // Tight enough that the wrist limits bind during the move below.
@@ -60,7 +38,7 @@ fn osc_tick_allocates_nothing_after_warm_up() {
         plant.step(&out.tau, Vector3::zeros(), DT_S);
     }
 
-    let before = allocs();
+    let before = allocations();
     let mut saw_active = false;
     let mut saw_hold = false;
     for k in 20..2000 {
@@ -85,7 +63,7 @@ fn osc_tick_allocates_nothing_after_warm_up() {
         }
         plant.step(&out.tau, Vector3::zeros(), DT_S);
     }
-    let during = allocs() - before;
+    let during = allocations() - before;
     assert!(saw_active, "the torque limits should have bound");
     assert!(saw_hold, "the trajectory should have expired into hold");
     assert_eq!(osc.output().diagnostics.trajectories_rejected, 1);
@@ -95,12 +73,12 @@ fn osc_tick_allocates_nothing_after_warm_up() {
     let mut solver = DenseSolver::new(50);
     let mut sol = QpSolution::default();
     solver.solve(&qp, &mut sol);
-    let before_solve = allocs();
+    let before_solve = allocations();
     for _ in 0..100 {
         solver.reset_warm_start();
         solver.solve(&qp, &mut sol);
     }
-    let during_solve = allocs() - before_solve;
+    let during_solve = allocations() - before_solve;
     assert_eq!(during, 0, "allocations in 1980 ticks (plant included)");
     assert_eq!(during_solve, 0, "allocations in 100 dense solves");
 }

@@ -6,42 +6,15 @@
 #[allow(dead_code, unused_imports)]
 mod camera;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use palmflow_alloc_count::{Counting, count};
 
 use nalgebra::{Isometry3, UnitQuaternion};
 use palmflow_pose_estimation::{
     MocapPose, MonoImageView, PoseEstimator, PoseEstimatorParams, TrayPoseSolver, refine_pose,
 };
 
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations<R>(f: impl FnOnce() -> R) -> (usize, R) {
-    let before = ALLOCS.with(|c| c.get());
-    let r = f();
-    (ALLOCS.with(|c| c.get()) - before, r)
-}
+static A: Counting = Counting;
 
 #[test]
 fn per_frame_paths_do_not_allocate() {
@@ -53,7 +26,7 @@ fn per_frame_paths_do_not_allocate() {
     );
     let x_w_ee = Isometry3::translation(0.55, 0.0, 0.47);
     cam.render(&x_w_tray, &x_w_ee, 0, &mut img).unwrap();
-    let (n, r) = allocations(|| cam.render(&x_w_tray, &x_w_ee, 1, &mut img));
+    let (r, n) = count(|| cam.render(&x_w_tray, &x_w_ee, 1, &mut img));
     r.unwrap();
     assert_eq!(n, 0, "render allocated {n} times");
 
@@ -67,11 +40,11 @@ fn per_frame_paths_do_not_allocate() {
     let mut solver = TrayPoseSolver::new(params.camera.intrinsics(), &params.tags, params.z_plate_top_m, 3.0, 30);
     let prior = params.camera.x_w_camera().inverse() * x_w_tray;
     solver.solve(&obs, Some(&prior)).unwrap();
-    let (n, r) = allocations(|| solver.solve(&obs, Some(&prior)));
+    let (r, n) = count(|| solver.solve(&obs, Some(&prior)));
     assert_eq!(r.unwrap().n_tags, 8);
     assert_eq!(n, 0, "solve allocated {n} times");
     // Few tags (the single-tag path with its mirror twin).
-    let (n, r) = allocations(|| solver.solve(&obs[..1], None));
+    let (r, n) = count(|| solver.solve(&obs[..1], None));
     r.unwrap();
     assert_eq!(n, 0, "single-tag solve allocated {n} times");
 
@@ -81,11 +54,11 @@ fn per_frame_paths_do_not_allocate() {
         .flat_map(|t| palmflow_pose_estimation::TAG_CORNERS.map(|[a, b]| t.point(a, b, -0.007)))
         .collect();
     let px: Vec<_> = pts.iter().map(|p| k.project(&(prior * p))).collect();
-    let (n, _) = allocations(|| refine_pose(&k, &pts, &px, &(Isometry3::translation(0.01, 0.0, 0.0) * prior), 30));
+    let (_, n) = count(|| refine_pose(&k, &pts, &px, &(Isometry3::translation(0.01, 0.0, 0.0) * prior), 30));
     assert_eq!(n, 0, "refine_pose allocated {n} times");
 
     let m = MocapPose { stamp_ns: 1, p: [0.6, 0.02, 0.5], q_wxyz: [1.0, 0.0, 0.0, 0.0] };
-    let (n, _) = allocations(|| {
+    let (_, n) = count(|| {
         est.accept_mocap(&m).unwrap();
         est.missing_frame(2)
     });
