@@ -594,4 +594,3 @@ pub(crate) struct UnitEnd {
     pub(crate) result: Result<(), OperatorError>,
     pub(crate) ops: Vec<(String, Box<dyn DynOperator>)>,
 }
-

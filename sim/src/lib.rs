@@ -66,6 +66,6 @@ pub use error::SimError;
 pub use geometry::Shape;
 pub use solver::{NV, SolveStats, SolveStatus, SolverParams};
 pub use world::{
-    ArmConfig, BodyConfig, ContactPair, ContactPointReport, Geom, GeomKind, MAX_CONSTRAINTS, Owner, PairReport, ScheduledWrench,
-    Sim, SimConfig, StepStats,
+    ArmConfig, BodyConfig, ContactPair, ContactPointReport, Geom, GeomKind, MAX_CONSTRAINTS, Owner, PairReport,
+    ScheduledWrench, Sim, SimConfig, StepStats,
 };

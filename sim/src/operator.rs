@@ -11,7 +11,9 @@ use std::time::Duration;
 
 use crate::camera::{Camera, CameraParams, FrameClock, MonoImage, SceneParams, render_scene};
 use crate::{NV, Sim};
-use palmflow_messages::{Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth, TaskStatus, TrayPose};
+use palmflow_messages::{
+    Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth, TaskStatus, TrayPose,
+};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };

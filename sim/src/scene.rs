@@ -524,13 +524,15 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         finite(file, "floor.height", &[fl.height])?;
         let mu = friction(file, "friction.tray_floor", Some(s.friction.tray_floor), "floor")?;
         statics.push((geoms.len(), mu));
-        geoms.push(Geom::new(
-            "floor",
-            Shape::Cuboid { half_extents: Vector3::new(3.0, 3.0, 0.05) },
-            Owner::Static,
-            Isometry3::translation(0.0, 0.0, fl.height - 0.05),
-        )
-        .with_kind(GeomKind::Floor));
+        geoms.push(
+            Geom::new(
+                "floor",
+                Shape::Cuboid { half_extents: Vector3::new(3.0, 3.0, 0.05) },
+                Owner::Static,
+                Isometry3::translation(0.0, 0.0, fl.height - 0.05),
+            )
+            .with_kind(GeomKind::Floor),
+        );
     }
     for &(g, mu) in &statics {
         pairs.push(ContactPair { name: format!("tray/{}", geoms[g].name), a: tray_geom, b: g, mu });
@@ -620,13 +622,15 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
                     }
                 };
                 let gi = geoms.len();
-                geoms.push(Geom::new(
-                    &format!("{link}#{li}"),
-                    Shape::Capsule { a: v3(a), b: v3(b), radius: *rad },
-                    Owner::Link(fi),
-                    Isometry3::identity(),
-                )
-                .with_kind(GeomKind::ArmLink));
+                geoms.push(
+                    Geom::new(
+                        &format!("{link}#{li}"),
+                        Shape::Capsule { a: v3(a), b: v3(b), radius: *rad },
+                        Owner::Link(fi),
+                        Isometry3::identity(),
+                    )
+                    .with_kind(GeomKind::ArmLink),
+                );
                 for &g in &robot_statics {
                     pairs.push(ContactPair {
                         name: format!("{link}#{li}/{}", geoms[g].name),

@@ -40,7 +40,14 @@ pub struct Geom {
 
 impl Geom {
     pub fn new(name: &str, shape: Shape, owner: Owner, x_owner_geom: Isometry3<f64>) -> Geom {
-        Geom { name: name.to_string(), parry: ParryShape::new(&shape), shape, owner, kind: GeomKind::Other, x_owner_geom }
+        Geom {
+            name: name.to_string(),
+            parry: ParryShape::new(&shape),
+            shape,
+            owner,
+            kind: GeomKind::Other,
+            x_owner_geom,
+        }
     }
     /// The same geom, of kind `kind`.
     pub fn with_kind(mut self, kind: GeomKind) -> Geom {

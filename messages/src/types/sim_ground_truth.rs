@@ -4,9 +4,7 @@ use crate::impl_message;
 pub const SIM_MAX_CONTACTS: usize = 8;
 
 /// A body of the simulated scene, by the scene section that made it (stable across scenes).
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SimBody {
     /// Not made by a scene file.
