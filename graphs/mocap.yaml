@@ -27,6 +27,9 @@ operators:
   task:
     kind: task
     loop: control
+    # Lift only with the palm under the tray (estimated centre within 6.8 cm of the palm's for
+    # 0.1 s; else PalmNotUnderTray 1 s after the idle time, the tray still on the supports).
+    params: { palm_gate: {} }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3

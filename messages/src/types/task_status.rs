@@ -39,5 +39,8 @@ pub enum TaskOutcome {
     /// The tray strayed farther than the task's `hold_radius_m` from a reached target during its
     /// idle time (appended last, so the other variants keep their wire tags).
     TrayLost,
+    /// The palm did not get under the tray before the lift within the task's palm gate timeout
+    /// (appended last).
+    PalmNotUnderTray,
 }
 impl_message!(TaskStatus, "palmflow/TaskStatus/1");

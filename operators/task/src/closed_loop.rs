@@ -37,15 +37,31 @@
 //!
 //! What decides a run (measured over sweep seeds 1-30): whether the palm is under the tray when
 //! the lift starts. The drag ends with the EE at its x limit 13-17 cm behind the tray's centre
-//! (the tray travels 25 cm, the EE 20 cm); during the 0.5 s idle at target 1 C3 moves the palm
-//! +x, but the tray, resting on the palm and barely on the supports, mostly rides along. When
-//! the lift starts with the tray's centre within about 6 cm of the palm's (radius 7.25 cm) the
-//! tray is lifted flat; from about 7 cm on it tips over the palm's rim (30-90 deg) and slides
-//! back onto the supports — 30 of 30 runs follow this rule, 14 of them fail. With the default
-//! configuration 16 of those 30 seeds hold the tray at every target (8 of seeds 1-10).
-//! [`ClosedLoopConfig::osc_after_first_target`] = the authors' OSC ([`OscParams::default`],
-//! lateral Kp 200, Kd 20) re-centres the palm more often (22 of 30, 9 of seeds 1-10); graph.yaml
-//! uses the same schedule (the `osc` operator's `schedule`; `palmflow sweep graph.yaml`: 7 of 10).
+//! (the tray travels 25 cm, the EE 20 cm); as the tray slows on the supports the palm returns +x
+//! and slides under it, until the tray's weight is mostly on the palm (palm friction 0.5 on ~6 N
+//! against the supports' 0.18 on ~3.5 N): from then on (about 1.0 s) the tray rides along with
+//! the palm and the offset is frozen — within 1 mm over a 2 s hold, and also when the EE target
+//! is moved under the tray (the palm carries the tray +x, 7.0 cm off throughout). So the offset
+//! is decided in the 0.8-0.95 s slide, by where the tray stops (0.45 in held runs, 0.475-0.49 in
+//! lost ones) and how fast the palm returns; it is sensitive to the pose stream (the same seeds
+//! at 30 Hz poses: 4 of 10 held; estimator PSD changes move single seeds both ways). When the
+//! lift starts with the tray's centre within about 6.5 cm of the palm's (radius 7.25 cm) the
+//! tray is lifted flat; from about 6.9 cm on it tips over the palm's rim (30-90 deg) and slides
+//! back onto the supports. [`ClosedLoopConfig::osc_after_first_target`] = the authors' OSC
+//! ([`OscParams::default`], lateral Kp 200, Kd 20; graph.yaml's `osc` schedule) makes the palm
+//! return faster: 22 of 30 seeds held (9 of seeds 1-10), against 16 of 30 (8 of 10) with the
+//! soft gains throughout.
+//!
+//! The defaults mirror graph.yaml: that schedule and the task's [`crate::PalmGate`] (lift only
+//! with the estimated tray centre within 6.8 cm of the palm's for 0.1 s; otherwise
+//! [`Outcome::PalmNotUnderTray`] 1 s after the idle time). The gate cannot move the palm under
+//! the tray (see above); it stops lifts that would drop the tray: over seeds 1-30, 22 succeed
+//! (9 of 1-10, 13 of 11-30, as without the gate), 6 end PalmNotUnderTray at about 2.3 s with the
+//! tray resting on the palm and supports (without the gate: 2 TrayLost, 3 TimeLimit, 1 TrayFell
+//! among them), seed 30 is still lost after a late release (TrayLost) and seed 5 does not reach
+//! the third target (TimeLimit). `palmflow sweep graph.yaml`: seeds 1-10 7 of 10 (7, 8, 9
+//! PalmNotUnderTray, were TrayLost), seeds 11-20 6 of 10 (13, 16, 17, 19 PalmNotUnderTray, were
+//! TrayLost or a 20 s TimeLimit).
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -62,7 +78,7 @@ use palmflow_state_estimation::{
 };
 use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 
-use crate::{MAX_TARGETS, Outcome, TaskParamError, TaskParams, TaskSequencer};
+use crate::{MAX_TARGETS, Outcome, PalmGate, TaskParamError, TaskParams, TaskSequencer};
 
 /// Most C3 plans in flight (solved, not yet delivered) at once.
 pub const MAX_PLANS_IN_FLIGHT: usize = 32;
@@ -128,7 +144,8 @@ pub struct ClosedLoopConfig {
     pub task: TaskParams,
     pub osc: OscParams,
     /// OSC parameters from the tick the first target is reached on (re-centring the palm under
-    /// the tray, the lift, the place); `None` (default, as graph.yaml) keeps `osc` throughout.
+    /// the tray, the lift, the place); default (as graph.yaml's `osc` schedule) the authors'
+    /// [`OscParams::default`]; `None` keeps `osc` throughout.
     /// The drag needs the soft lateral impedance of [`tray_osc_params`]; carrying the tray
     /// profits from stiff lateral gains (see the module docs).
     pub osc_after_first_target: Option<OscParams>,
@@ -176,10 +193,12 @@ pub fn repo_root() -> PathBuf {
 }
 
 impl ClosedLoopConfig {
-    /// The paper's tray retrieval as tuned for palmflow-sim: `models/scenes/tray_supports.yaml`,
-    /// `params/c3_tray_tuned.yaml` (Table III with two marked deviations), Table I targets,
-    /// [`tray_osc_params`] (the authors' OSC with soft lateral gains), 10 Hz tray poses 50 ms
-    /// late, C3 every 20 ms with a modelled 20 ms latency, no noise, no offset.
+    /// The paper's tray retrieval as tuned for palmflow-sim, with graph.yaml's task and OSC
+    /// settings: `models/scenes/tray_supports.yaml`, `params/c3_tray_tuned.yaml` (Table III with
+    /// two marked deviations), Table I targets with the default [`PalmGate`] at target 1,
+    /// [`tray_osc_params`] (the authors' OSC with soft lateral gains) until target 1 and the
+    /// authors' OSC from then on, 10 Hz tray poses 50 ms late, C3 every 20 ms with a modelled
+    /// 20 ms latency, no noise, no offset.
     pub fn from_repo(root: &Path) -> Result<Self, ClosedLoopError> {
         let c3_file = root.join("params/c3_tray_tuned.yaml");
         let c3 = C3Params::from_yaml_file(&c3_file)?;
@@ -190,9 +209,9 @@ impl ClosedLoopConfig {
             robot_urdf: root.join("models/panda_with_disk.urdf"),
             c3_scene: Scene::from_kind(c3.scene),
             c3,
-            task: TaskParams::default(),
+            task: TaskParams { palm_gate: Some(PalmGate::default()), ..TaskParams::default() },
             osc: tray_osc_params(),
-            osc_after_first_target: None,
+            osc_after_first_target: Some(OscParams::default()),
             trajectory: TrajectoryParams::default(),
             tray_filter: TrayFilterParams::default(),
             franka_limits: FrankaLimits::default(),

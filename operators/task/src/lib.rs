@@ -3,6 +3,9 @@
 //! Targets are visited in order. Target `k` is *reached* when the tray position is within
 //! `threshold_m` (5 cm) of its tray target; the sequencer then waits `idle_s` (0.5 s at the first
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
+//! The idle times are minimums: with a [`PalmGate`] (graph.yaml uses one at target 1) the lift
+//! also waits until the estimated tray centre is over the palm, and a palm that does not get
+//! there in time ends the run with [`Outcome::PalmNotUnderTray`] before the tray is lifted.
 //! Like that code, the idle timer starts at the first entry and does not restart if the tray
 //! leaves the ball again (but it is measured exactly, without their whole-second truncation).
 //! Unlike that code, a tray that strays farther than `hold_radius_m` from a reached target during
@@ -64,6 +67,9 @@ pub struct TaskParams {
     pub workspace_min: [f64; 3],
     /// Upper corner of the tray workspace box, m.
     pub workspace_max: [f64; 3],
+    /// Holds the sequence at one target until the palm is under the tray (see [`PalmGate`]).
+    /// Default none (Table I: the next target follows the idle time).
+    pub palm_gate: Option<PalmGate>,
 }
 
 impl Default for TaskParams {
@@ -80,7 +86,43 @@ impl Default for TaskParams {
             fall_z_m: 0.35,
             workspace_min: [0.1, -0.5, 0.35],
             workspace_max: [1.2, 0.5, 1.2],
+            palm_gate: None,
         }
+    }
+}
+
+/// A supervisor check before the lift: the target after `target` is given only once its idle
+/// time has passed *and* the estimated tray centre has stayed within `max_offset_m`
+/// (horizontally) of the palm's centre for `dwell_s`; if that has not happened `timeout_s` after
+/// the idle time, the run ends with [`Outcome::PalmNotUnderTray`], the tray still resting on
+/// the supports and the palm.
+///
+/// Why (measured with the closed-loop harness, `crate::closed_loop`): a lift that starts with
+/// the tray's centre 7 cm or more from the palm's (radius 7.25 cm) tips the tray over the rim
+/// and drops it back onto the supports; up to 6 cm it is lifted flat. Waiting does not move the
+/// palm under the tray: once the tray rests on the palm and the supports' ends, it rides along
+/// with the palm (palm friction 0.5 on ~6 N against the supports' 0.18 on ~3.5 N), so the offset
+/// stays within 1 mm over a 2 s hold, and so it does when the EE target is moved under the tray.
+/// The gate therefore cannot rescue such a run; it ends it before the lift instead of letting
+/// the tray fall.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PalmGate {
+    /// Index of the gated target (the lift follows it). Default 0.
+    pub target: usize,
+    /// Largest horizontal distance of the estimated tray centre from the EE (palm) centre for
+    /// the next target to be given, m. Default 0.068 (the harness measured lifts held from
+    /// true offsets up to 6.5 cm and tipped from 6.9 cm on).
+    pub max_offset_m: f64,
+    /// The offset must stay within `max_offset_m` this long (the estimate is noisy), s. Default 0.1.
+    pub dwell_s: f64,
+    /// Longest wait for the palm past the idle time, s. Default 1.
+    pub timeout_s: f64,
+}
+
+impl Default for PalmGate {
+    fn default() -> Self {
+        Self { target: 0, max_offset_m: 0.068, dwell_s: 0.1, timeout_s: 1.0 }
     }
 }
 
@@ -128,6 +170,21 @@ impl TaskParams {
                 return err(format!("workspace_min[{a}]/workspace_max[{a}]"), format!("{lo} / {hi}"), "need min < max");
             }
         }
+        if let Some(g) = &self.palm_gate {
+            if g.target >= self.targets.len() {
+                return err("palm_gate.target".into(), g.target.to_string(), "must index one of the targets");
+            }
+            for (field, v, positive) in [
+                ("palm_gate.max_offset_m", g.max_offset_m, true),
+                ("palm_gate.dwell_s", g.dwell_s, false),
+                ("palm_gate.timeout_s", g.timeout_s, true),
+            ] {
+                if !(v.is_finite() && (v > 0.0 || (!positive && v == 0.0))) {
+                    let rule = if positive { "must be a positive number" } else { "must be >= 0" };
+                    return err(field.into(), v.to_string(), rule);
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -148,6 +205,8 @@ pub enum Outcome {
     TrayLost,
     /// The state handed in was not finite.
     BadState,
+    /// The palm did not get under the tray within the [`PalmGate`]'s timeout.
+    PalmNotUnderTray,
 }
 
 /// What the sequencer says after an update.
@@ -168,6 +227,8 @@ pub struct TaskSequencer {
     params: TaskParams,
     out: TaskOutput,
     t_start_s: Option<f64>,
+    /// Since when the palm has been under the tray (the [`PalmGate`]'s dwell), s.
+    under_since_s: Option<f64>,
 }
 
 impl TaskSequencer {
@@ -182,6 +243,7 @@ impl TaskSequencer {
             },
             params,
             t_start_s: None,
+            under_since_s: None,
         };
         s.write_target(0, &UnitQuaternion::identity());
         Ok(s)
@@ -219,12 +281,32 @@ impl TaskSequencer {
             let reached = self.out.reached_at_s[k];
             if !reached.is_nan() && (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
                 self.out.outcome = Outcome::TrayLost;
-            } else if !reached.is_nan() && t_s - reached >= spec.idle_s {
-                self.out.phase += 1;
+            } else if !reached.is_nan() {
+                let idle_done = t_s - reached >= spec.idle_s;
+                match self.params.palm_gate.filter(|g| g.target == k) {
+                    None if idle_done => self.out.phase += 1,
+                    None => {}
+                    Some(g) => {
+                        // The dwell may run during the idle time: a palm already under the tray
+                        // adds no wait.
+                        let offset_m = (p_tray - Vector3::new(x[0], x[1], x[2])).xy().norm();
+                        let since_s = if offset_m <= g.max_offset_m {
+                            *self.under_since_s.get_or_insert(t_s)
+                        } else {
+                            self.under_since_s = None;
+                            f64::INFINITY
+                        };
+                        if idle_done && t_s - since_s >= g.dwell_s {
+                            self.out.phase += 1;
+                        } else if t_s - reached - spec.idle_s > g.timeout_s {
+                            self.out.outcome = Outcome::PalmNotUnderTray;
+                        }
+                    }
+                }
             }
         }
         if self.out.outcome != Outcome::Running {
-            // Lost from a reached target (decided above).
+            // Lost from a reached target, or the palm gate timed out (decided above).
         } else if self.out.phase == n {
             self.out.outcome = Outcome::Success;
         } else if p_tray.z < self.params.fall_z_m {
@@ -340,6 +422,72 @@ mod tests {
         assert_eq!(s.output().outcome, Outcome::Running);
     }
 
+    /// EE at `p_ee`, tray at `p_tray`.
+    fn state_with_ee(p_ee: [f64; 3], p_tray: [f64; 3]) -> [f64; 19] {
+        let mut x = state(p_tray);
+        x[0..3].copy_from_slice(&p_ee);
+        x
+    }
+
+    fn gated() -> TaskSequencer {
+        TaskSequencer::new(TaskParams { palm_gate: Some(PalmGate::default()), ..Default::default() }).unwrap()
+    }
+
+    #[test]
+    fn palm_gate_holds_the_lift_until_the_palm_is_under_the_tray() {
+        let mut s = gated();
+        let (ee, tray) = ([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]); // 7 cm off: would tip
+        s.update(0.0, &state_with_ee(ee, tray));
+        assert_eq!(s.output().reached_at_s[0], 0.0);
+        s.update(0.6, &state_with_ee(ee, tray));
+        assert_eq!(s.output().phase, 0, "idle time over, but the palm is not under the tray");
+        assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.485], "target 1 is held");
+        // The palm gets under the tray (5 cm off): released after the 0.1 s dwell.
+        let under = state_with_ee([0.43, 0.0, 0.47], tray);
+        s.update(0.7, &under);
+        s.update(0.79, &under);
+        assert_eq!(s.output().phase, 0, "dwell not over");
+        // A noisy estimate that strays out restarts the dwell.
+        s.update(0.8, &state_with_ee(ee, tray));
+        s.update(0.85, &under);
+        s.update(0.94, &under);
+        assert_eq!(s.output().phase, 0, "dwell restarted at 0.85 s");
+        s.update(0.951, &under);
+        assert_eq!(s.output().phase, 1);
+        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.60], "the lift");
+    }
+
+    #[test]
+    fn palm_gate_adds_no_wait_when_the_palm_is_under_the_tray_during_the_idle_time() {
+        let mut s = gated();
+        let x = state_with_ee([0.44, 0.01, 0.47], [0.47, -0.01, 0.485]);
+        s.update(0.0, &x);
+        s.update(0.49, &x);
+        assert_eq!(s.output().phase, 0);
+        s.update(0.5, &x);
+        assert_eq!(s.output().phase, 1);
+    }
+
+    #[test]
+    fn palm_gate_times_out_with_a_clear_outcome() {
+        let mut s = gated();
+        let x = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]);
+        s.update(0.0, &x);
+        s.update(1.5, &x); // idle 0.5 s + timeout 1 s: not yet past
+        assert_eq!(s.output().outcome, Outcome::Running);
+        s.update(1.501, &x);
+        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray);
+        assert_eq!(s.output().phase, 0, "never lifted");
+        s.update(2.0, &state_with_ee([0.45, 0.0, 0.47], [0.45, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray, "the outcome is final");
+        // Without the gate the same states lift at the idle time's end.
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.update(0.0, &x);
+        s.update(0.5, &x);
+        assert_eq!(s.output().phase, 1);
+    }
+
     #[test]
     fn tray_angular_velocity_target_undoes_the_tilt() {
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
@@ -361,5 +509,15 @@ mod tests {
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "hold_radius_m");
         let p = TaskParams { targets: vec![], ..Default::default() };
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets");
+        let gate = |g: PalmGate| TaskParams { palm_gate: Some(g), ..Default::default() };
+        let p = gate(PalmGate { target: 3, ..Default::default() });
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.target");
+        let p = gate(PalmGate { max_offset_m: f64::NAN, ..Default::default() });
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.max_offset_m");
+        let p = gate(PalmGate { dwell_s: -0.1, ..Default::default() });
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.dwell_s");
+        let p = gate(PalmGate { timeout_s: 0.0, ..Default::default() });
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.timeout_s");
+        assert!(TaskSequencer::new(gate(PalmGate { dwell_s: 0.0, ..Default::default() })).is_ok());
     }
 }

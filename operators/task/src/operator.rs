@@ -84,6 +84,7 @@ impl Operator for TaskOp {
             Outcome::LeftWorkspace => TaskOutcome::LeftWorkspace,
             Outcome::TimeLimit => TaskOutcome::TimeLimit,
             Outcome::TrayLost => TaskOutcome::TrayLost,
+            Outcome::PalmNotUnderTray => TaskOutcome::PalmNotUnderTray,
             Outcome::BadState => TaskOutcome::BadState,
         };
         Ok(())

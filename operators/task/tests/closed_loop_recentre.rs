@@ -4,9 +4,10 @@
 //! idle at target 1 the palm has to get back under the tray. If the lift starts with the tray's
 //! centre farther from the palm's than about its radius (7.25 cm), the tray tips over the palm's
 //! rim and slides back onto the supports (measured over sweep seeds 1-30: lifted flat up to a
-//! 6 cm offset, tipped from 7 cm on, no exception). Sweep seed 8 with graph.yaml's configuration
-//! starts the lift 7.9 cm off and loses the tray; with the authors' stiff lateral OSC gains from
-//! target 1 on (`osc_after_first_target`) the palm gets under the tray and it is held.
+//! 6 cm offset, tipped from 7 cm on, no exception). Sweep seed 8 with the soft lateral OSC
+//! throughout starts the lift 7.9 cm off and loses the tray; with the authors' stiff lateral OSC
+//! gains from target 1 on (`osc_after_first_target`, graph.yaml's schedule and the harness
+//! default) the palm gets under the tray and it is held.
 
 use palmflow_osc::OscParams;
 use palmflow_task::closed_loop::{ClosedLoopConfig, Sample, run, sweep_config};
@@ -20,10 +21,13 @@ fn offset_at_lift(samples: &[Sample]) -> f64 {
 
 #[test]
 fn the_tray_is_lifted_only_with_the_palm_under_it() {
-    let base = ClosedLoopConfig::paper().unwrap();
-    let carry = ClosedLoopConfig { osc_after_first_target: Some(OscParams::default()), ..base.clone() };
+    // Without the palm gate (it would stop the lift this test measures).
+    let mut carry = ClosedLoopConfig::paper().unwrap();
+    carry.task.palm_gate = None;
+    assert_eq!(carry.osc_after_first_target, Some(OscParams::default()), "the harness default mirrors graph.yaml");
+    let soft = ClosedLoopConfig { osc_after_first_target: None, ..carry.clone() };
     let mut held = vec![];
-    for (name, cfg) in [("graph.yaml OSC", &base), ("authors' OSC from target 1 on", &carry)] {
+    for (name, cfg) in [("soft lateral OSC throughout", &soft), ("authors' OSC from target 1 on", &carry)] {
         let mut cfg = sweep_config(cfg, 8);
         cfg.record_every = 10;
         let (s, samples) = run(&cfg).unwrap();

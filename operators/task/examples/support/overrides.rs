@@ -218,6 +218,26 @@ pub fn apply_with(cfg: &mut ClosedLoopConfig, get: &dyn Fn(&str) -> Option<Strin
             *m = v;
         }
     }
+    if let Some(v) = envf("POSE_PERIOD") {
+        cfg.pose_period_s = v;
+    }
+    if let Some(v) = envf("POSE_LAT") {
+        cfg.pose_latency_s = v;
+    }
+    if let Some(v) = envf("POSE_STD") {
+        // Tray pose noise, m (orientation noise v * 10 rad/m), after SEED.
+        cfg.pose_noise.pos_std_m = v;
+        cfg.pose_noise.rot_std_rad = 10.0 * v;
+    }
+    if let Some(v) = envf("GATE") {
+        cfg.task.palm_gate = Some(palmflow_task::PalmGate { max_offset_m: v, ..Default::default() });
+    }
+    if get("NO_GATE").is_some() {
+        cfg.task.palm_gate = None;
+    }
+    if get("NO_SCHEDULE").is_some() {
+        cfg.osc_after_first_target = None;
+    }
     if let Some(v) = get("C3_LAT") {
         cfg.c3_latency_s = v.parse().unwrap();
         cfg.c3_period_s = cfg.c3_latency_s.max(0.001);
