@@ -28,8 +28,9 @@ operators:
     kind: task
     loop: control
     # Lift only with the palm under the tray (estimated centre within 6.8 cm of the palm's for
-    # 0.1 s; else PalmNotUnderTray 1 s after the idle time, the tray still on the supports).
-    params: { palm_gate: {} }
+    # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
+    # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
+    params: { palm_gate: { retries: 2 } }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3

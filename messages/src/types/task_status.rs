@@ -20,6 +20,8 @@ pub struct TaskStatus {
     pub success: bool,
     /// How the run stands.
     pub outcome: TaskOutcome,
+    /// Times the palm gate started the drag over (the tray put back on the supports).
+    pub retries: u32,
 }
 
 /// How a task run stands or ended.
@@ -43,4 +45,4 @@ pub enum TaskOutcome {
     /// (appended last).
     PalmNotUnderTray,
 }
-impl_message!(TaskStatus, "palmflow/TaskStatus/1");
+impl_message!(TaskStatus, "palmflow/TaskStatus/2");

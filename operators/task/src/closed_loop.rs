@@ -209,7 +209,10 @@ impl ClosedLoopConfig {
             robot_urdf: root.join("models/panda_with_disk.urdf"),
             c3_scene: Scene::from_kind(c3.scene),
             c3,
-            task: TaskParams { palm_gate: Some(PalmGate::default()), ..TaskParams::default() },
+            task: TaskParams {
+                palm_gate: Some(PalmGate { retries: 2, ..PalmGate::default() }),
+                ..TaskParams::default()
+            },
             osc: tray_osc_params(),
             osc_after_first_target: Some(OscParams::default()),
             trajectory: TrajectoryParams::default(),

@@ -4,8 +4,10 @@
 //! `threshold_m` (5 cm) of its tray target; the sequencer then waits `idle_s` (0.5 s at the first
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
 //! The idle times are minimums: with a [`PalmGate`] (graph.yaml uses one at target 1) the lift
-//! also waits until the estimated tray centre is over the palm, and a palm that does not get
-//! there in time ends the run with [`Outcome::PalmNotUnderTray`] before the tray is lifted.
+//! also waits until the estimated tray centre is over the palm. A palm that does not get there
+//! in time makes the sequencer put the tray back on the supports and drag it again (up to
+//! [`PalmGate::retries`] times), then ends the run with [`Outcome::PalmNotUnderTray`] before the
+//! tray is lifted.
 //! Like that code, the idle timer starts at the first entry and does not restart if the tray
 //! leaves the ball again (but it is measured exactly, without their whole-second truncation).
 //! Unlike that code, a tray that strays farther than `hold_radius_m` from a reached target during
@@ -103,8 +105,11 @@ impl Default for TaskParams {
 /// palm under the tray: once the tray rests on the palm and the supports' ends, it rides along
 /// with the palm (palm friction 0.5 on ~6 N against the supports' 0.18 on ~3.5 N), so the offset
 /// stays within 1 mm over a 2 s hold, and so it does when the EE target is moved under the tray.
-/// The gate therefore cannot rescue such a run; it ends it before the lift instead of letting
-/// the tray fall.
+/// Waiting therefore cannot rescue such a run, but starting over can: the drag's end is
+/// chaotic (where the tray stops on the supports sets the offset), so a second drag from the
+/// supports usually ends with the palm under the tray. `palmflow sweep graph.yaml` (2 retries):
+/// 20 of 20 seeds succeed, 7 of them after one retry (3.3 s later), against 13 of 20 without.
+/// Out of retries, the run ends before the lift instead of letting the tray fall.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PalmGate {
@@ -118,11 +123,24 @@ pub struct PalmGate {
     pub dwell_s: f64,
     /// Longest wait for the palm past the idle time, s. Default 1.
     pub timeout_s: f64,
+    /// Times a timed-out gate starts over instead of ending the run. Default 0.
+    pub retries: u32,
+    /// Where a retry first puts the tray back, with its idle time (then the gated target and
+    /// everything before it are pursued again). Default: back on the supports where it started,
+    /// the palm under its overhang, 0.5 s idle.
+    pub retry: TargetSpec,
 }
 
 impl Default for PalmGate {
     fn default() -> Self {
-        Self { target: 0, max_offset_m: 0.068, dwell_s: 0.1, timeout_s: 1.0 }
+        Self {
+            target: 0,
+            max_offset_m: 0.068,
+            dwell_s: 0.1,
+            timeout_s: 1.0,
+            retries: 0,
+            retry: TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.5 },
+        }
     }
 }
 
@@ -184,6 +202,14 @@ impl TaskParams {
                     return err(field.into(), v.to_string(), rule);
                 }
             }
+            for (name, v) in [("tray", g.retry.tray), ("ee", g.retry.ee)] {
+                if v.iter().any(|x| !x.is_finite()) {
+                    return err(format!("palm_gate.retry.{name}"), format!("{v:?}"), "must be finite");
+                }
+            }
+            if !(g.retry.idle_s.is_finite() && g.retry.idle_s >= 0.0) {
+                return err("palm_gate.retry.idle_s".into(), g.retry.idle_s.to_string(), "must be >= 0 s");
+            }
         }
         Ok(())
     }
@@ -216,9 +242,14 @@ pub struct TaskOutput {
     pub x_des: [f64; 19],
     /// Index of the target being pursued (== number of targets once all are done).
     pub phase: usize,
-    /// When each target was first reached, s (NaN = not yet).
+    /// When each target was first reached, s (NaN = not yet; a retry clears the targets it
+    /// pursues again).
     pub reached_at_s: [f64; MAX_TARGETS],
     pub outcome: Outcome,
+    /// Retries of the [`PalmGate`] started so far.
+    pub retries: u32,
+    /// A retry is putting the tray back ([`PalmGate::retry`]).
+    pub retrying: bool,
 }
 
 /// The Table I target sequencer.
@@ -229,6 +260,8 @@ pub struct TaskSequencer {
     t_start_s: Option<f64>,
     /// Since when the palm has been under the tray (the [`PalmGate`]'s dwell), s.
     under_since_s: Option<f64>,
+    /// When a retry's tray target was reached, s.
+    retry_reached_s: Option<f64>,
 }
 
 impl TaskSequencer {
@@ -240,12 +273,16 @@ impl TaskSequencer {
                 phase: 0,
                 reached_at_s: [f64::NAN; MAX_TARGETS],
                 outcome: Outcome::Running,
+                retries: 0,
+                retrying: false,
             },
             params,
             t_start_s: None,
             under_since_s: None,
+            retry_reached_s: None,
         };
-        s.write_target(0, &UnitQuaternion::identity());
+        let first = s.params.targets[0];
+        s.write_target(&first, &UnitQuaternion::identity());
         Ok(s)
     }
 
@@ -271,7 +308,9 @@ impl TaskSequencer {
         let p_tray = Vector3::new(x[7], x[8], x[9]);
         let q_tray = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
         let n = self.params.targets.len();
-        if self.out.phase < n {
+        if self.out.retrying {
+            self.advance_retry(t_s, &p_tray);
+        } else if self.out.phase < n {
             let k = self.out.phase;
             let spec = self.params.targets[k];
             if self.out.reached_at_s[k].is_nan() && (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m
@@ -299,7 +338,18 @@ impl TaskSequencer {
                         if idle_done && t_s - since_s >= g.dwell_s {
                             self.out.phase += 1;
                         } else if t_s - reached - spec.idle_s > g.timeout_s {
-                            self.out.outcome = Outcome::PalmNotUnderTray;
+                            if self.out.retries < g.retries {
+                                // Start over: the tray goes back, then the targets up to the
+                                // gated one are pursued again.
+                                self.out.retries += 1;
+                                self.out.retrying = true;
+                                self.retry_reached_s = None;
+                                self.under_since_s = None;
+                                self.out.phase = 0;
+                                self.out.reached_at_s[..=k].fill(f64::NAN);
+                            } else {
+                                self.out.outcome = Outcome::PalmNotUnderTray;
+                            }
                         }
                     }
                 }
@@ -316,12 +366,27 @@ impl TaskSequencer {
         } else if t_s - t0 > self.params.time_limit_s {
             self.out.outcome = Outcome::TimeLimit;
         }
-        self.write_target(self.out.phase.min(n - 1), &q_tray);
+        let spec = match self.params.palm_gate {
+            Some(g) if self.out.retrying => g.retry,
+            _ => self.params.targets[self.out.phase.min(n - 1)],
+        };
+        self.write_target(&spec, &q_tray);
         &self.out
     }
 
-    fn write_target(&mut self, k: usize, q_tray: &UnitQuaternion<f64>) {
-        let spec = self.params.targets[k];
+    /// A retry: once the tray is back at [`PalmGate::retry`] and its idle time has passed, the
+    /// sequence resumes at the first target.
+    fn advance_retry(&mut self, t_s: f64, p_tray: &Vector3<f64>) {
+        let Some(g) = self.params.palm_gate else { return };
+        if self.retry_reached_s.is_none() && (p_tray - Vector3::from(g.retry.tray)).norm() < self.params.threshold_m {
+            self.retry_reached_s = Some(t_s);
+        }
+        if self.retry_reached_s.is_some_and(|r| t_s - r >= g.retry.idle_s) {
+            self.out.retrying = false;
+        }
+    }
+
+    fn write_target(&mut self, spec: &TargetSpec, q_tray: &UnitQuaternion<f64>) {
         let x = &mut self.out.x_des;
         *x = [0.0; 19];
         x[0..3].copy_from_slice(&spec.ee);
@@ -489,6 +554,52 @@ mod tests {
     }
 
     #[test]
+    fn a_timed_out_gate_retries_the_drag_from_the_supports() {
+        let mut s = TaskSequencer::new(TaskParams {
+            palm_gate: Some(PalmGate { retries: 1, ..Default::default() }),
+            ..Default::default()
+        })
+        .unwrap();
+        let off = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]); // palm 7 cm off
+        s.update(0.0, &off);
+        s.update(1.501, &off); // the gate times out: retry 1 of 1
+        let o = *s.output();
+        assert_eq!((o.outcome, o.retries, o.retrying, o.phase), (Outcome::Running, 1, true, 0));
+        assert!(o.reached_at_s[0].is_nan(), "target 1 is pursued again");
+        assert_eq!(o.x_des[7..10], [0.7, 0.0, 0.485], "the tray goes back onto the supports");
+        assert_eq!(o.x_des[0..3], [0.6, 0.0, 0.47]);
+        // Far from target 1 during the retry: not a lost tray.
+        let back = state_with_ee([0.6, 0.0, 0.47], [0.69, 0.0, 0.485]);
+        s.update(2.0, &back);
+        assert_eq!(s.output().outcome, Outcome::Running);
+        s.update(2.49, &back);
+        assert!(s.output().retrying, "0.5 s idle on the supports");
+        s.update(2.5, &back);
+        assert!(!s.output().retrying);
+        assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.485], "the drag again");
+        // This time the palm ends under the tray: the lift follows.
+        let under = state_with_ee([0.44, 0.0, 0.47], [0.47, 0.0, 0.485]);
+        s.update(3.0, &under);
+        assert_eq!(s.output().reached_at_s[0], 3.0);
+        s.update(3.5, &under);
+        assert_eq!(s.output().phase, 1);
+        // A second timeout with no retry left ends the run as before.
+        let mut s = TaskSequencer::new(TaskParams {
+            palm_gate: Some(PalmGate { retries: 1, ..Default::default() }),
+            ..Default::default()
+        })
+        .unwrap();
+        s.update(0.0, &off);
+        s.update(1.501, &off);
+        s.update(2.0, &back);
+        s.update(2.5, &back);
+        s.update(3.0, &off);
+        s.update(4.501, &off);
+        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray);
+        assert_eq!(s.output().retries, 1);
+    }
+
+    #[test]
     fn tray_angular_velocity_target_undoes_the_tilt() {
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1);
@@ -518,6 +629,12 @@ mod tests {
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.dwell_s");
         let p = gate(PalmGate { timeout_s: 0.0, ..Default::default() });
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.timeout_s");
+        let mut g = PalmGate::default();
+        g.retry.tray[2] = f64::INFINITY;
+        assert_eq!(TaskSequencer::new(gate(g)).unwrap_err().field, "palm_gate.retry.tray");
+        let mut g = PalmGate::default();
+        g.retry.idle_s = -1.0;
+        assert_eq!(TaskSequencer::new(gate(g)).unwrap_err().field, "palm_gate.retry.idle_s");
         assert!(TaskSequencer::new(gate(PalmGate { dwell_s: 0.0, ..Default::default() })).is_ok());
     }
 }

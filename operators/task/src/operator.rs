@@ -75,6 +75,7 @@ impl Operator for TaskOp {
         for (dst, r) in s.reached_ns.iter_mut().zip(out.reached_at_s) {
             *dst = (!r.is_nan()).then(|| (r * 1e9).round() as u64);
         }
+        s.retries = out.retries;
         s.done = out.outcome != Outcome::Running;
         s.success = out.outcome == Outcome::Success;
         s.outcome = match out.outcome {

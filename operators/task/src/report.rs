@@ -269,6 +269,8 @@ pub struct RunSummary {
     /// Sim (graph) time at which each target given so far was first reached, s (None: not
     /// reached); every target of the task once it succeeded.
     pub reached_s: Vec<Option<f64>>,
+    /// Times the task's palm gate put the tray back and started the drag over.
+    pub retries: u32,
     /// Graph time of the last status, s.
     pub sim_time_s: f64,
     /// Wall time of the run, s (informative).
@@ -519,6 +521,7 @@ impl RunLog {
             success: s.success,
             outcome: format!("{:?}", s.outcome),
             reached_s: s.reached_ns.iter().take(given).map(|r| r.map(secs)).collect(),
+            retries: s.retries,
             sim_time_s,
             wall_time_s: wall_s,
             real_time_factor: if wall_s > 0.0 { sim_time_s / wall_s } else { 0.0 },
@@ -570,6 +573,9 @@ impl RunSummary {
             self.franka_torque_clamped,
             self.franka_rate_clamped,
         );
+        if self.retries > 0 {
+            line += &format!("; the drag was started over {} time(s) (palm not under the tray)", self.retries);
+        }
         for l in &self.loops {
             line += &format!(
                 "; loop {}: {} cycles, {} deadline misses (max {:.0} us)",
@@ -595,6 +601,7 @@ impl RunSummary {
             kv("graph", run.graph.to_string()),
             kv("machine", run.machine.to_string()),
             kv("outcome", format!("{} ({})", self.outcome, if self.success { "success" } else { "no success" })),
+            kv("retries of the drag", self.retries.to_string()),
         ];
         if let Some(e) = run.error {
             run_rows.push(kv("error", e.to_string()));

@@ -53,9 +53,10 @@ pub fn in_process_same_thread(n: usize) -> Pcts {
 }
 
 /// Cross-thread hop: publish in one thread, the consumer thread is woken and pulls (1 kHz, gaps).
+/// The consumer reads the edge as a queue, so a late wake-up still measures every sample.
 pub fn in_process_cross_thread(n: usize) -> Pcts {
     let erased = Erased::of::<JointState>();
-    let edge = (erased.new_edge)(4);
+    let edge = (erased.new_edge)(64);
     let signal = Arc::new(Signal::default());
     let (tx, rx) = mpsc::channel::<u64>();
     let (e2, s2) = (edge.clone(), signal.clone());
@@ -67,7 +68,7 @@ pub fn in_process_cross_thread(n: usize) -> Pcts {
         let mut seen = 0;
         let mut got = 0;
         while got < n {
-            if e2.pull(u64::MAX, false, &mut slot) {
+            if e2.pull(u64::MAX, true, &mut slot) {
                 let now = origin.elapsed().as_nanos() as u64;
                 let _ = tx.send(now - slot.meta.stamp_ns);
                 got += 1;
@@ -84,8 +85,13 @@ pub fn in_process_cross_thread(n: usize) -> Pcts {
         edge.push(&msg, SampleMeta { seq: i as u64, stamp_ns: origin.elapsed().as_nanos() as u64 });
         signal.notify();
     }
-    std::thread::sleep(Duration::from_millis(5));
+    // the consumer ends by itself once it has every sample; a stuck one is given up after 2 s
+    let t0 = Instant::now();
+    while !consumer.is_finished() && t0.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     done.store(true, std::sync::atomic::Ordering::Release);
+    signal.notify();
     let _ = consumer.join();
     pcts(rx.try_iter().collect())
 }
