@@ -52,16 +52,20 @@
 //! return faster: 22 of 30 seeds held (9 of seeds 1-10), against 16 of 30 (8 of 10) with the
 //! soft gains throughout.
 //!
-//! The defaults mirror graph.yaml: that schedule and the task's [`crate::PalmGate`] (lift only
-//! with the estimated tray centre within 6.8 cm of the palm's for 0.1 s; otherwise
-//! [`Outcome::PalmNotUnderTray`] 1 s after the idle time). The gate cannot move the palm under
-//! the tray (see above); it stops lifts that would drop the tray: over seeds 1-30, 22 succeed
-//! (9 of 1-10, 13 of 11-30, as without the gate), 6 end PalmNotUnderTray at about 2.3 s with the
-//! tray resting on the palm and supports (without the gate: 2 TrayLost, 3 TimeLimit, 1 TrayFell
-//! among them), seed 30 is still lost after a late release (TrayLost) and seed 5 does not reach
-//! the third target (TimeLimit). `palmflow sweep graph.yaml`: seeds 1-10 7 of 10 (7, 8, 9
-//! PalmNotUnderTray, were TrayLost), seeds 11-20 6 of 10 (13, 16, 17, 19 PalmNotUnderTray, were
-//! TrayLost or a 20 s TimeLimit).
+//! The defaults mirror graph.yaml: that schedule and the task's [`crate::PalmGate`] with 2
+//! retries (lift only with the estimated tray centre within 6.8 cm of the palm's for 0.1 s;
+//! otherwise, 1 s after the idle time, put the tray back on the supports and drag again). The gate
+//! cannot move the palm under the tray (see above); it stops lifts that would drop the tray, and
+//! a retry starts the drag over. Without retries, over seeds 1-30: 22 succeed, 6 end
+//! PalmNotUnderTray at about 2.3 s (the tray resting on the palm and supports), seed 30 is lost
+//! after a late release (TrayLost), seed 5 does not reach the third target (TimeLimit). With 2
+//! retries the harness still holds 22 of 30: of its six retried seeds, 16 succeeds (late) and the
+//! second drag of 11, 13, 17, 25 and 29 does not reach target 1 before the 20 s limit. The graph
+//! does better: `palmflow sweep graph.yaml`, seeds 1-20, 20 of 20 (the 7 retried runs, seeds 7,
+//! 8, 9, 13, 16, 17, 19, all succeed after one retry, at 8.4-8.6 s); 13 of 20 without retries.
+//! The harness's pose stream differs from the graph's (10 Hz with 1 mm noise here; in the graph
+//! about 20 Hz, the pose pipeline being busy for 50 ms per 30 Hz frame, with about 0.1 mm error),
+//! so their per-seed outcomes differ.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
