@@ -59,8 +59,8 @@
 //! a retry starts the drag over. Without retries, over seeds 1-30: 22 succeed, 6 end
 //! PalmNotUnderTray at about 2.3 s (the tray resting on the palm and supports), seed 30 is lost
 //! after a late release (TrayLost), seed 5 does not reach the third target (TimeLimit). With 2
-//! retries the harness still holds 22 of 30: of its six retried seeds, 16 succeeds (late) and the
-//! second drag of 11, 13, 17, 25 and 29 does not reach target 1 before the 20 s limit. The graph
+//! retries the harness still holds 22 of 30: the second drag of its six retried seeds (11, 13,
+//! 16, 17, 25, 29) does not reach target 1 before the 20 s limit. The graph
 //! does better: `palmflow sweep graph.yaml`, seeds 1-20, 20 of 20 (the 7 retried runs, seeds 7,
 //! 8, 9, 13, 16, 17, 19, all succeed after one retry, at 8.4-8.6 s); 13 of 20 without retries.
 //! The harness's pose stream differs from the graph's (10 Hz with 1 mm noise here; in the graph
