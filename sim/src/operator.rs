@@ -12,7 +12,7 @@ use std::time::Duration;
 use crate::camera::{Camera, CameraParams, FrameClock, MonoImage, SceneParams, render_scene};
 use crate::{NV, Sim};
 use palmflow_messages::{
-    Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth, TaskStatus, TrayPose,
+    Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimContact, SimGroundTruth, TaskStatus, TrayPose,
 };
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
@@ -199,8 +199,8 @@ impl Operator for SimOp {
                 continue;
             }
             gt.contacts[n] = SimContact {
-                a: body(pair.kinds[0]),
-                b: body(pair.kinds[1]),
+                a: pair.kinds[0],
+                b: pair.kinds[1],
                 points: pair.active_points as u32,
                 force_w: pair.force_w.into(),
             };
@@ -233,19 +233,5 @@ impl Operator for SimOp {
             out.data.extend_from_slice(&img.data);
         }
         Ok(())
-    }
-}
-
-/// The message's name of a geom kind.
-fn body(k: crate::GeomKind) -> SimBody {
-    use crate::GeomKind as G;
-    match k {
-        G::Other => SimBody::Other,
-        G::Tray => SimBody::Tray,
-        G::EeDisk => SimBody::EeDisk,
-        G::ArmLink => SimBody::ArmLink,
-        G::Support => SimBody::Support,
-        G::Wall => SimBody::Wall,
-        G::Floor => SimBody::Floor,
     }
 }

@@ -57,25 +57,9 @@ impl Geom {
 }
 
 /// What a geom is in the task's scene, by the scene section that made it: a stable identity for
-/// contact results, whatever the order of the pairs or the names in the URDFs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum GeomKind {
-    /// Not made by a scene file.
-    #[default]
-    Other,
-    /// The tray (`tray:`).
-    Tray,
-    /// The EE disk (`robot:`).
-    EeDisk,
-    /// A collision capsule of an arm link (`robot.link_collisions`).
-    ArmLink,
-    /// A box of the supports (`supports:`).
-    Support,
-    /// A box of the wall (`wall:`).
-    Wall,
-    /// The floor (`floor:`).
-    Floor,
-}
+/// contact results, whatever the order of the pairs or the names in the URDFs. The same type the
+/// ground-truth message carries.
+pub use palmflow_messages::SimBody as GeomKind;
 
 /// A pair of geoms that may touch, with its Coulomb friction coefficient.
 #[derive(Clone, Debug)]
