@@ -45,7 +45,8 @@ pub struct LaunchOptions {
     pub duration_ns: Option<u64>,
     /// Zenoh session (None: in-process only, nothing is visible from outside).
     pub session: Option<SessionConfig>,
-    /// Record every stream produced here to this MCAP file (sorted, deterministic).
+    /// Record every stream produced here to this MCAP file ([`crate::record`]: streamed in realtime
+    /// graphs, sorted and deterministic in lockstep ones).
     pub record: Option<PathBuf>,
     /// Run folder: `summary.json`, `recording.mcap` (unless `record` names another file) and what
     /// operators write at the end ([`crate::Operator::report`]). Created if missing.
