@@ -72,7 +72,11 @@ pub struct ContactPair {
     pub mu: f64,
 }
 
-/// An external wrench on a free body during `[t_start_s, t_start_s + duration_s)`.
+/// An external wrench on a free body during `[t_start_s, t_start_s + duration_s)` (sim time [s]).
+///
+/// It acts, constant, on every substep whose midpoint lies in that window, so its impulse is
+/// `force_w * n h` with `n` those substeps (`h` = [`Sim::substep_dt`]): exactly
+/// `force_w * duration_s` when both ends lie on the substep grid, within `|force_w| h` otherwise.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScheduledWrench {
     pub body: usize,
@@ -361,8 +365,9 @@ impl Sim {
         for f in self.body_f.iter_mut() {
             *f = (Vector3::zeros(), Vector3::zeros());
         }
+        let t_mid = t + 0.5 * h;
         for w in &self.wrenches {
-            if t >= w.t_start_s && t < w.t_start_s + w.duration_s {
+            if t_mid >= w.t_start_s && t_mid < w.t_start_s + w.duration_s {
                 let b = &self.bodies[w.body];
                 let p = b.pose() * nalgebra::Point3::from(w.p_b_point);
                 let r = p.coords - b.p_w_com;
@@ -572,6 +577,27 @@ impl Sim {
     pub fn dt(&self) -> f64 {
         self.dt_s
     }
+    /// Substep [s]: `dt / substeps`, the grid on which wrenches act.
+    pub fn substep_dt(&self) -> f64 {
+        self.dt_s / self.substeps as f64
+    }
+
+    /// Makes room for `additional` wrenches added at run time by [`Sim::schedule_wrench`] (setup:
+    /// allocates).
+    pub fn reserve_wrenches(&mut self, additional: usize) {
+        self.wrenches.reserve(additional);
+    }
+    /// Adds a wrench at run time (e.g. a push timed by task progress); it acts from the next step
+    /// on as a scene perturbation does ([`ScheduledWrench`]). Allocation-free within the capacity
+    /// reserved by [`Sim::reserve_wrenches`].
+    pub fn schedule_wrench(&mut self, w: ScheduledWrench) {
+        debug_assert!(w.body < self.bodies.len(), "wrench on body {} of {}", w.body, self.bodies.len());
+        self.wrenches.push(w);
+    }
+    /// The scheduled wrenches: the scene's perturbations, then those added at run time.
+    pub fn wrenches(&self) -> &[ScheduledWrench] {
+        &self.wrenches
+    }
     /// Joint positions [rad] (zeros without an arm).
     pub fn q(&self) -> [f64; NV] {
         self.arm.as_ref().map_or([0.0; NV], |a| a.q.into())
@@ -620,6 +646,10 @@ impl Sim {
     /// COM position [m, world] of body `k`.
     pub fn body_com(&self, k: usize) -> Vector3<f64> {
         self.bodies[k].p_w_com
+    }
+    /// COM velocity [m/s, world] of body `k` (its linear momentum is `body_mass(k).mass` times it).
+    pub fn body_com_velocity(&self, k: usize) -> Vector3<f64> {
+        self.bodies[k].v_w_com
     }
     /// Kinetic energy [J] and angular momentum about the COM [world] of body `k`.
     pub fn body_energy_momentum(&self, k: usize) -> (f64, Vector3<f64>) {
