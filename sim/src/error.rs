@@ -47,3 +47,30 @@ impl SimError {
         }
     }
 }
+
+/// One broken rule of a value checked outside a scene file's context (a payload, a push): the
+/// scene loader turns it into [`SimError::Invalid`], the sim operator into a parameter issue.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldIssue {
+    /// Field inside the checked value, e.g. `mass`, `force_n`.
+    pub field: &'static str,
+    pub expected: String,
+    pub found: String,
+    pub fix: String,
+}
+
+impl FieldIssue {
+    pub(crate) fn new(
+        field: &'static str,
+        expected: impl Into<String>,
+        found: impl std::fmt::Display,
+        fix: impl Into<String>,
+    ) -> FieldIssue {
+        FieldIssue { field, expected: expected.into(), found: found.to_string(), fix: fix.into() }
+    }
+
+    /// The issue as an error of `file`, its field prefixed with `prefix` (e.g. `tray.payloads[0] (mug)`).
+    pub fn into_error(self, file: &str, prefix: &str) -> SimError {
+        SimError::invalid(file, format!("{prefix}.{}", self.field), self.expected, self.found, self.fix)
+    }
+}

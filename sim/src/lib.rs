@@ -8,7 +8,9 @@
 //! boxes. Contacts between the disk and the tray, the tray and the statics, the disk and the
 //! statics, and coarse link capsules and the statics obey rigid unilateral contact with Coulomb
 //! friction on the exact circular cone. [`Sim::step`] advances one control period `dt_s`
-//! (1 ms, optional substeps `h = dt_s / substeps`) under a held torque command.
+//! (1 ms, optional substeps `h = dt_s / substeps`) under a held torque command. External wrenches
+//! on the tray (a scene's perturbations, or pushes added at run time, [`push`]) act on whole
+//! substeps, so their impulse is exact.
 //!
 //! # Formulation (and why)
 //!
@@ -57,13 +59,15 @@ pub mod geometry;
 pub mod manifold;
 #[cfg(feature = "operator")]
 pub mod operator;
+pub mod push;
 pub mod scene;
 pub mod solver;
 pub mod world;
 
 pub use body::MassProperties;
-pub use error::SimError;
+pub use error::{FieldIssue, SimError};
 pub use geometry::Shape;
+pub use push::{Push, PushTrigger};
 pub use solver::{NV, SolveStats, SolveStatus, SolverParams};
 pub use world::{
     ArmConfig, BodyConfig, ContactPair, ContactPointReport, Geom, GeomKind, MAX_CONSTRAINTS, Owner, PairReport,

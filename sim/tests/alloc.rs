@@ -54,3 +54,29 @@ fn sim_step_allocates_nothing_after_warm_up() {
     assert!(palm > 0 && sup > 0, "not in contact: palm {palm}, supports {sup}");
     assert_eq!(after - before, 0, "sim step allocated {} times", after - before);
 }
+
+#[test]
+fn scheduling_a_reserved_wrench_and_stepping_allocate_nothing() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/scenes");
+    let mut sim = Sim::from_scene_str(IN_CONTACT, &dir, "alloc.yaml").unwrap();
+    let tau =
+        palmflow_model::gravity(sim.model().unwrap(), &mut palmflow_model::Data::new(sim.model().unwrap()), &sim.q())
+            .map(|g| std::array::from_fn::<f64, 7, _>(|i| g[i]))
+            .unwrap();
+    let push = palmflow_sim::Push { after_target: 1, delay_s: 0.0, force_n: [0.0, 2.0, 0.0], duration_s: 0.02 };
+    sim.reserve_wrenches(3);
+    for _ in 0..100 {
+        sim.step(&tau);
+    }
+    let before = allocations();
+    for k in 0..300 {
+        if k % 100 == 0 {
+            let w = push.wrench(0, sim.time() + 0.01, sim.time(), sim.substep_dt());
+            sim.schedule_wrench(w);
+        }
+        sim.step(&tau);
+    }
+    let after = allocations();
+    assert_eq!(sim.wrenches().len(), 4, "the scene's perturbation and three pushes");
+    assert_eq!(after - before, 0, "scheduling or stepping allocated {} times", after - before);
+}
