@@ -68,6 +68,7 @@ pub use body::MassProperties;
 pub use error::{FieldIssue, SimError};
 pub use geometry::Shape;
 pub use push::{Push, PushTrigger};
+pub use scene::{Payload, TrayEdit, load_payloads};
 pub use solver::{NV, SolveStats, SolveStatus, SolverParams};
 pub use world::{
     ArmConfig, BodyConfig, ContactPair, ContactPointReport, Geom, GeomKind, MAX_CONSTRAINTS, Owner, PairReport,

@@ -6,6 +6,12 @@
 //! Every key is checked (`deny_unknown_fields`) and every value validated before a run; errors
 //! name the file, the field, the rule and the value.
 //!
+//! Payloads are rigidly attached to the tray (their mass and inertia join the tray's; no geometry
+//! of their own): a simplification, in the paper the objects rest freely on it. The paper's mug
+//! and sugar box are in `models/payloads.yaml` ([`load_payloads`]); `scenes/tray_stacked.yaml`
+//! carries a second tray. [`TrayEdit`] changes a scene's tray before validation (the sim
+//! operator's experiment parameters).
+//!
 //! ```yaml
 //! robot:
 //!   urdf: ../panda_with_disk.urdf
@@ -17,7 +23,9 @@
 //!   urdf: ../tray.urdf
 //!   position: [0.7, 0.0, 0.485]            # tray frame origin [m]
 //!   orientation_wxyz: [1.0, 0.0, 0.0, 0.0] # default
-//!   payloads: [{ name: mug, mass: 0.319, position: [0.1, 0.0, 0.06] }]
+//!   payloads:                              # COM [m, tray frame], inertia about it [kg m^2]
+//!     - { name: mug, mass: 0.319, position: [0.1, 0.0, 0.0311153],
+//!         inertia: [4.884193e-4, 4.884193e-4, 3.955306e-4, 0.0, 0.0, 0.0] }
 //! supports: { urdf: ../supports.urdf }
 //! friction: { tray_ee: 0.5, tray_supports: 0.18 }
 //! perturbations: [{ t_start_s: 2.0, duration_s: 0.1, force: [0.0, 3.0, 0.0] }]
@@ -27,11 +35,11 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use palmflow_model::{Model, Shape as UrdfShape};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::arm::solve_ik;
 use crate::body::MassProperties;
-use crate::error::SimError;
+use crate::error::{FieldIssue, SimError};
 use crate::geometry::Shape;
 use crate::solver::{ArmVec, NV, SolverParams};
 use crate::world::{ArmConfig, BodyConfig, ContactPair, Geom, GeomKind, Owner, ScheduledWrench, Sim, SimConfig};
@@ -122,18 +130,123 @@ fn identity_wxyz() -> [f64; 4] {
 }
 
 /// A mass rigidly attached to the tray (mug 0.319 kg, sugar box 0.515 kg, a second tray 1 kg).
-#[derive(Debug, Deserialize)]
+///
+/// Rigidly attached: its mass and inertia are added to the tray's (one rigid body, see
+/// [`MassProperties::combine`]); it has no collision geometry and can neither slide nor tip. A
+/// simplification of the paper's experiments (section VII-C), where the objects rest freely on
+/// the tray. The measured objects are in `models/payloads.yaml` ([`load_payloads`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Payload {
     pub name: String,
     /// [kg], > 0.
     pub mass: f64,
-    /// Centre of mass in the tray frame [m].
+    /// Centre of mass in the tray frame [m] (the tray's plate top, where objects stand, is at
+    /// z = -0.007).
     pub position: [f64; 3],
     /// Inertia about its COM, tray axes, as [ixx, iyy, izz, ixy, ixz, iyz] [kg m^2]. Default 0
     /// (point mass).
     #[serde(default)]
     pub inertia: [f64; 6],
+}
+
+impl Payload {
+    /// Checks the values (mass finite and > 0, finite position, finite positive semidefinite
+    /// inertia) and returns the payload's mass properties in the tray frame.
+    pub fn mass_properties(&self) -> Result<MassProperties, FieldIssue> {
+        if !(self.mass.is_finite() && self.mass > 0.0) {
+            return Err(FieldIssue::new(
+                "mass",
+                "a finite number > 0 [kg]",
+                self.mass,
+                "payload masses are > 0 kg (mug 0.319, sugar box 0.515)",
+            ));
+        }
+        if !self.position.iter().all(|x| x.is_finite()) {
+            return Err(FieldIssue::new(
+                "position",
+                "finite numbers",
+                format!("{:?}", self.position),
+                "replace NaN/inf",
+            ));
+        }
+        if !self.inertia.iter().all(|x| x.is_finite()) {
+            return Err(FieldIssue::new("inertia", "finite numbers", format!("{:?}", self.inertia), "replace NaN/inf"));
+        }
+        let [ixx, iyy, izz, ixy, ixz, iyz] = self.inertia;
+        let inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
+        if inertia.symmetric_eigenvalues().min() < -1e-12 {
+            return Err(FieldIssue::new(
+                "inertia",
+                "a positive semidefinite inertia [ixx, iyy, izz, ixy, ixz, iyz]",
+                format!("{:?}", self.inertia),
+                "check the signs",
+            ));
+        }
+        Ok(MassProperties { mass: self.mass, p_b_com: v3(&self.position), inertia_com_b: inertia })
+    }
+
+    /// The same payload moved by `d_m` [m, tray frame] (e.g. placed at `(x, y)` on the tray: the
+    /// positions in `models/payloads.yaml` are at the tray's centre).
+    pub fn translated(&self, d_m: [f64; 3]) -> Payload {
+        let mut p = self.clone();
+        p.position.iter_mut().zip(d_m).for_each(|(x, d)| *x += d);
+        p
+    }
+}
+
+/// A payload file: `payloads: [<Payload>, ...]` (see `models/payloads.yaml`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PayloadFile {
+    payloads: Vec<Payload>,
+}
+
+/// Loads a payload file (`models/payloads.yaml`: the mug and the sugar box of the paper's
+/// section VII-C, placed at the tray's centre), checks every payload and that names are unique.
+pub fn load_payloads(path: impl AsRef<Path>) -> Result<Vec<Payload>, SimError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+    let parsed: PayloadFile = serde_saphyr::from_str(&text).map_err(|e| SimError::Parse {
+        path: path.to_path_buf(),
+        message: format!("{e}; expected `payloads: [{{ name, mass, position, inertia }}, ...]`"),
+    })?;
+    for (i, p) in parsed.payloads.iter().enumerate() {
+        p.mass_properties().map_err(|e| e.into_error(&file, &format!("payloads[{i}] ({})", p.name)))?;
+        if parsed.payloads[..i].iter().any(|q| q.name == p.name) {
+            return Err(SimError::invalid(&file, format!("payloads[{i}].name"), "a unique name", &p.name, "rename it"));
+        }
+    }
+    Ok(parsed.payloads)
+}
+
+/// Edits of a scene's tray made before it is validated (the sim operator's experiment parameters;
+/// the default changes nothing).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrayEdit {
+    /// Added to `tray.position` [m, world].
+    pub offset_m: [f64; 3],
+    /// Replaces `tray.orientation_wxyz` (w, x, y, z) if given.
+    pub orientation_wxyz: Option<[f64; 4]>,
+    /// Then turns the orientation about the world z axis through the tray frame origin [deg]:
+    /// `q = Rz(yaw) * q_scene` (the position is kept).
+    pub yaw_deg: f64,
+    /// Appended to `tray.payloads`.
+    pub payloads: Vec<Payload>,
+}
+
+impl TrayEdit {
+    /// Applies the edit to `scene`.
+    pub fn apply(&self, scene: &mut SceneFile) {
+        let t = &mut scene.tray;
+        t.position.iter_mut().zip(self.offset_m).for_each(|(x, o)| *x += o);
+        let [w, x, y, z] = self.orientation_wxyz.unwrap_or(t.orientation_wxyz);
+        let half = 0.5 * self.yaw_deg.to_radians();
+        let q = Quaternion::new(half.cos(), 0.0, 0.0, half.sin()) * Quaternion::new(w, x, y, z);
+        t.orientation_wxyz = [q.w, q.i, q.j, q.k];
+        t.payloads.extend(self.payloads.iter().cloned());
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -465,22 +578,8 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
     positive(file, "tray.urdf <inertial> mass", inertial.mass, "fix the tray URDF")?;
     let mut mass = MassProperties { mass: inertial.mass, p_b_com: inertial.com, inertia_com_b: inertial.inertia_com };
     for (i, p) in t.payloads.iter().enumerate() {
-        let f = format!("tray.payloads[{i}] ({})", p.name);
-        positive(file, &format!("{f}.mass"), p.mass, "payload masses are > 0 kg (mug 0.319, sugar box 0.515)")?;
-        finite(file, &format!("{f}.position"), &p.position)?;
-        finite(file, &format!("{f}.inertia"), &p.inertia)?;
-        let [ixx, iyy, izz, ixy, ixz, iyz] = p.inertia;
-        let inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
-        if inertia.symmetric_eigenvalues().min() < -1e-12 {
-            return Err(SimError::invalid(
-                file,
-                format!("{f}.inertia"),
-                "a positive semidefinite inertia",
-                format!("{:?}", p.inertia),
-                "check the signs",
-            ));
-        }
-        mass = mass.combine(&MassProperties { mass: p.mass, p_b_com: v3(&p.position), inertia_com_b: inertia });
+        let m = p.mass_properties().map_err(|e| e.into_error(file, &format!("tray.payloads[{i}] ({})", p.name)))?;
+        mass = mass.combine(&m);
     }
     if mass.inertia_com_b.symmetric_eigenvalues().min() <= 0.0 {
         return Err(SimError::invalid(
