@@ -15,7 +15,7 @@ operators:
   sim:
     kind: sim
     params: { scene: models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0 } }
-    inputs: { torque: franka/torque_cmd, stop: task/status }
+    inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     kind: pose_estimation
     params: { latency_ms: 50 }

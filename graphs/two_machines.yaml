@@ -35,7 +35,7 @@ operators:
     # Camera at 30 Hz (the sweep through this graph holds the tray in 2 of 10 runs at 30 Hz, 0 of
     # 10 at 10 Hz; the tray estimate's error p50 drops from 13.7 to 5.5 mm).
     params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0 } }
-    inputs: { torque: franka/torque_cmd, stop: task/status }
+    inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     machine: robot
     kind: pose_estimation

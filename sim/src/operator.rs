@@ -4,18 +4,26 @@
 //! (the feedback edge from `franka_io`), then publishes the joint state at `t` — so a torque
 //! computed in the control loop from the state at `t` acts over the next step, as on the real
 //! Franka. It also publishes ground truth, a camera image at the camera rate (stamped with its
-//! capture time) and, if enabled, motion-capture tray poses. A `stop` input ends the run when the
-//! task reports it is done.
+//! capture time) and, if enabled, motion-capture tray poses. The optional `task` input (the task's
+//! status) ends the run when the task reports it is done and times the `pushes` on the tray.
+//!
+//! Experiment knobs (section VII of the paper; `--set sim.<param>=<value>`): `tray_offset_m`,
+//! `tray_orientation_wxyz` and `tray_yaw_deg` edit the scene's initial tray pose, `payloads` adds
+//! masses rigidly attached to the tray (`models/payloads.yaml` has the paper's mug and sugar box),
+//! `pushes` pushes the tray after a target is reached. The report (`operators.sim` in
+//! `summary.json`) lists each push: when it started and ended, and its impulse.
 
 use std::time::Duration;
 
 use crate::camera::{Camera, CameraParams, FrameClock, MonoImage, SceneParams, render_scene};
+use crate::push::{Push, PushTrigger};
+use crate::scene::{Payload, TrayEdit};
 use crate::{NV, Sim};
 use palmflow_messages::{
     Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimContact, SimGroundTruth, TaskStatus, TrayPose,
 };
 use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
 };
 use serde::{Deserialize, Serialize};
 
@@ -46,8 +54,50 @@ pub struct SimOpParams {
     /// The camera (intrinsics, pose, rate, noise). Defaults: 640 x 480, 10 Hz.
     pub camera: CameraParams,
     pub mocap: MocapParams,
-    /// Added to the scene's initial tray position, m, world (robustness sweeps). Default zero.
+    /// Added to the scene's initial tray position, m, world (robustness sweeps). Each component in
+    /// [-0.1, 0.1]. Default zero.
     pub tray_offset_m: [f64; 3],
+    /// Replaces the scene's initial tray orientation: a unit quaternion (w, x, y, z), world from
+    /// tray (norm 1 within 1e-3). Default none (the scene's).
+    pub tray_orientation_wxyz: Option<[f64; 4]>,
+    /// Turns the initial tray orientation (the scene's, or `tray_orientation_wxyz`) about the
+    /// world z axis through the tray origin, degrees: `q = Rz(yaw) * q`. In [-180, 180]. Default 0.
+    ///
+    /// The wall-rotation scene `tray_wall.yaml` has the paper's +45 degree case baked in
+    /// (`[0.924988, 0, 0, 0.379995]`, +44.67 degrees), so on it the paper's -45 degree case is
+    /// `tray_yaw_deg: -89.33` or, exactly the mirror, `tray_orientation_wxyz: [0.924988, 0.0, 0.0,
+    /// -0.379995]` (clearer: the yaw composes, the orientation replaces). Both cases from any
+    /// scene: `tray_orientation_wxyz: [1, 0, 0, 0]` with `tray_yaw_deg: 44.67` / `-44.67`. The tray
+    /// is axisymmetric, so the yaw changes only where its payloads sit and the orientation error
+    /// the task must undo.
+    pub tray_yaw_deg: f64,
+    /// Masses rigidly attached to the tray, appended to the scene's `tray.payloads` (same format
+    /// and checks). Default none. The paper's mug and sugar box: `models/payloads.yaml`
+    /// (`palmflow_sim::scene::load_payloads`).
+    pub payloads: Vec<Payload>,
+    /// Pushes on the tray timed by the task's progress (needs the `task` input wired): each starts
+    /// `delay_s` after the task first reports target `after_target` (1-based) of its first cycle
+    /// reached, pushes the tray frame origin with `force_n` [N, world] for `duration_s` (rounded
+    /// to whole substeps), so its impulse is `force_n * duration_s`. Default none.
+    pub pushes: Vec<Push>,
+}
+
+impl SimOpParams {
+    /// The edit of the scene's tray these parameters make.
+    pub fn tray_edit(&self) -> TrayEdit {
+        TrayEdit {
+            offset_m: self.tray_offset_m,
+            orientation_wxyz: self.tray_orientation_wxyz,
+            yaw_deg: self.tray_yaw_deg,
+            payloads: self.payloads.clone(),
+        }
+    }
+
+    /// Loads the scene file at `scene` (resolved by the caller) with the tray edit applied.
+    pub fn build_sim(&self, scene: impl AsRef<std::path::Path>) -> Result<Sim, crate::SimError> {
+        let edit = self.tray_edit();
+        Sim::from_scene_file_edited(scene, |s| edit.apply(s))
+    }
 }
 
 impl Default for SimOpParams {
@@ -58,6 +108,10 @@ impl Default for SimOpParams {
             camera: CameraParams::default(),
             mocap: MocapParams::default(),
             tray_offset_m: [0.0; 3],
+            tray_orientation_wxyz: None,
+            tray_yaw_deg: 0.0,
+            payloads: Vec::new(),
+            pushes: Vec::new(),
         }
     }
 }
@@ -71,19 +125,64 @@ impl Params for SimOpParams {
         for (axis, o) in ["x", "y", "z"].iter().zip(self.tray_offset_m) {
             check.in_range(&format!("tray_offset_m.{axis}"), o, -0.1, 0.1);
         }
+        if let Some(q) = self.tray_orientation_wxyz {
+            let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            check.require(
+                q.iter().all(|x| x.is_finite()) && (norm - 1.0).abs() <= 1e-3,
+                "tray_orientation_wxyz",
+                "must be a unit quaternion [w, x, y, z] (norm 1 within 1e-3)",
+                format!("{q:?} (norm {norm:.6})"),
+            );
+        }
+        check.in_range("tray_yaw_deg", self.tray_yaw_deg, -180.0, 180.0);
+        for (i, p) in self.payloads.iter().enumerate() {
+            if let Err(e) = p.mass_properties() {
+                let field = format!("payloads[{i}] ({}).{}", p.name, e.field);
+                check.require(false, &field, &format!("must be {}; {}", e.expected, e.fix), e.found);
+            }
+        }
+        for (i, p) in self.pushes.iter().enumerate() {
+            if let Err(e) = p.check() {
+                let field = format!("pushes[{i}].{}", e.field);
+                check.require(false, &field, &format!("must be {}; {}", e.expected, e.fix), e.found);
+            }
+        }
     }
 }
 
-/// Ports: `torque` (JointTorque, feedback) and `stop` (TaskStatus, optional) in; `joint_state`,
-/// `ground_truth`, `image`, `mocap` out.
+/// One push of the run and what became of it.
+struct PushRun {
+    push: Push,
+    trigger: PushTrigger,
+    applied: Option<AppliedPush>,
+}
+
+/// A push as applied, times on the graph clock.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct AppliedPush {
+    /// When the task reached the target plus the delay (the requested start), ns.
+    requested_start_ns: u64,
+    /// First and end of the substeps it acts on, ns.
+    start_ns: u64,
+    end_ns: u64,
+    /// Applied duration [s] (whole substeps).
+    duration_s: f64,
+    /// `force_n * duration_s` [N s, world].
+    impulse_n_s: [f64; 3],
+}
+
+/// Ports: `torque` (JointTorque, feedback) and `task` (TaskStatus, optional: ends the run when
+/// `done`, times the pushes) in; `joint_state`, `ground_truth`, `image`, `mocap` out.
 pub struct SimOp {
     sim: Sim,
     tau: [f64; NV],
     camera: Option<(Camera, FrameClock, MonoImage)>,
     mocap_period_ns: Option<u64>,
     next_mocap_ns: u64,
+    pushes: Vec<PushRun>,
+    tray: usize,
     torque: Input<JointTorque>,
-    stop: Input<TaskStatus>,
+    task: Input<TaskStatus>,
     joint_state: Output<JointState>,
     ground_truth: Output<SimGroundTruth>,
     image: Output<Image>,
@@ -102,7 +201,7 @@ impl SimOp {
 impl Operator for SimOp {
     type Params = SimOpParams;
     const INPUTS: &'static [PortDecl] =
-        &[input::<JointTorque>("torque").delayed(), input::<TaskStatus>("stop").optional().delayed()];
+        &[input::<JointTorque>("torque").delayed(), input::<TaskStatus>("task").optional().delayed()];
     const OUTPUTS: &'static [PortDecl] = &[
         output::<JointState>("joint_state"),
         output::<SimGroundTruth>("ground_truth"),
@@ -112,12 +211,11 @@ impl Operator for SimOp {
     const CLOCK_SOURCE: bool = true;
 
     fn new(p: SimOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
-        let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
-        let offset = p.tray_offset_m;
-        let sim = Sim::from_scene_file_edited(&p.scene, |scene| {
-            scene.tray.position.iter_mut().zip(offset).for_each(|(x, o)| *x += o);
-        })
-        .map_err(|e| err(format!("params.scene `{}`: {e} (paths are relative to the working directory)", p.scene)))?;
+        let name = setup.operator_name().to_string();
+        let err = |message: String| OperatorError::Setup { operator: name.clone(), message };
+        let mut sim = p.build_sim(&p.scene).map_err(|e| {
+            err(format!("params.scene `{}`: {e} (paths are relative to the working directory)", p.scene))
+        })?;
         let model = sim.model().ok_or_else(|| err(format!("scene `{}` has no robot", p.scene)))?;
         // Before the first command the arm is held by its gravity torque (a start at rest).
         let mut data = palmflow_model::Data::new(model);
@@ -134,14 +232,30 @@ impl Operator for SimOp {
             None
         };
         setup.clock_source(Duration::from_secs_f64(sim.dt()));
+        let task = setup.input("task")?;
+        if !p.pushes.is_empty() && !setup.is_wired(&task) {
+            return Err(err(format!(
+                "params.pushes: {} push(es) are timed by the task's progress, but the `task` input is not wired; wire `task: task/status`",
+                p.pushes.len()
+            )));
+        }
+        sim.reserve_wrenches(p.pushes.len());
+        let tray = sim.body_id("tray").ok_or_else(|| err(format!("scene `{}` has no body `tray`", p.scene)))?;
+        let pushes = p
+            .pushes
+            .iter()
+            .map(|push| PushRun { push: push.clone(), trigger: PushTrigger::new(push), applied: None })
+            .collect();
         Ok(Self {
             sim,
             tau,
             camera,
             mocap_period_ns: p.mocap.enabled.then(|| (1e9 / p.mocap.rate_hz).round() as u64),
             next_mocap_ns: 0,
+            pushes,
+            tray,
             torque: setup.input("torque")?,
-            stop: setup.input("stop")?,
+            task,
             joint_state: setup.output("joint_state")?,
             ground_truth: setup.output("ground_truth")?,
             image: setup.output("image")?,
@@ -152,13 +266,31 @@ impl Operator for SimOp {
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        if let Some(status) = io.read(&self.stop)
-            && status.done
-        {
-            io.finish();
-            return Ok(());
-        }
         let now_ns = io.now_ns();
+        if let Some(status) = io.read(&self.task) {
+            if status.done {
+                io.finish();
+                return Ok(());
+            }
+            // Sim time at `now_ns`: this tick's step ends there.
+            let now_s = self.sim.time() + if self.started { self.sim.dt() } else { 0.0 };
+            let h = self.sim.substep_dt();
+            for run in self.pushes.iter_mut() {
+                if let Some(start_ns) = run.trigger.poll(&status) {
+                    let start_s = now_s + (start_ns as i128 - now_ns as i128) as f64 * 1e-9;
+                    let w = run.push.wrench(self.tray, start_s, now_s, h);
+                    self.sim.schedule_wrench(w);
+                    let at_ns = |t_s: f64| (now_ns as i128 + ((t_s - now_s) * 1e9).round() as i128).max(0) as u64;
+                    run.applied = Some(AppliedPush {
+                        requested_start_ns: start_ns,
+                        start_ns: at_ns(w.t_start_s),
+                        end_ns: at_ns(w.t_start_s + w.duration_s),
+                        duration_s: w.duration_s,
+                        impulse_n_s: (w.force_w * w.duration_s).into(),
+                    });
+                }
+            }
+        }
         if let Some(cmd) = io.read(&self.torque) {
             self.tau = cmd.tau;
         }
@@ -233,5 +365,14 @@ impl Operator for SimOp {
             out.data.extend_from_slice(&img.data);
         }
         Ok(())
+    }
+
+    fn report(&mut self, _run: &RunEnd) -> Option<serde_json::Value> {
+        if self.pushes.is_empty() {
+            return None;
+        }
+        let pushes: Vec<_> =
+            self.pushes.iter().map(|r| serde_json::json!({ "push": r.push, "applied": r.applied })).collect();
+        Some(serde_json::json!({ "pushes": pushes }))
     }
 }
