@@ -14,7 +14,7 @@ loops:
 operators:
   sim:
     kind: sim
-    params: { scene: models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0 } }
+    params: { scene: ../models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     kind: pose_estimation
@@ -23,6 +23,7 @@ operators:
   state:
     kind: state_estimation
     loop: control
+    params: { urdf: ../models/panda_with_disk.urdf }
     inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
   task:
     kind: task
@@ -35,7 +36,7 @@ operators:
   c3:
     kind: c3
     # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
-    params: { file: params/c3_tray_tuned.yaml, latency_ms: 20 }
+    params: { file: ../params/c3_tray_tuned.yaml, latency_ms: 20 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     kind: trajectory
@@ -47,6 +48,7 @@ operators:
     # Soft lateral impedance so the palm can drag the tray (the authors' 200/20 on x, y cancels the
     # force feed-forward at the workspace edge); z keeps 200/20.
     params:
+      urdf: ../models/panda_with_disk.urdf
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm

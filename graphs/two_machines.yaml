@@ -34,7 +34,7 @@ operators:
     kind: sim
     # Camera at 30 Hz (the sweep through this graph holds the tray in 2 of 10 runs at 30 Hz, 0 of
     # 10 at 10 Hz; the tray estimate's error p50 drops from 13.7 to 5.5 mm).
-    params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0 } }
+    params: { scene: ../models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     machine: robot
@@ -45,6 +45,7 @@ operators:
     machine: robot
     kind: state_estimation
     loop: control
+    params: { urdf: ../models/panda_with_disk.urdf }
     inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
   task:
     machine: robot
@@ -59,7 +60,7 @@ operators:
     machine: mpc
     kind: c3
     # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
-    params: { file: params/c3_tray_tuned.yaml, latency_ms: 20 }
+    params: { file: ../params/c3_tray_tuned.yaml, latency_ms: 20 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     machine: robot
@@ -73,6 +74,7 @@ operators:
     # Soft lateral impedance so the palm can drag the tray (the authors' 200/20 on x, y cancels the
     # force feed-forward at the workspace edge); z keeps 200/20.
     params:
+      urdf: ../models/panda_with_disk.urdf
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm

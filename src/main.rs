@@ -1,11 +1,11 @@
 //! `palmflow`: the command line. The runtime's commands (`launch`, `check`, `graph`, `list`,
 //! `echo`, `hz`, `record`, `bench`) with every operator kind of the project registered, plus
-//! `palmflow model eval` and `palmflow sweep`.
+//! `palmflow model eval` and `palmflow experiment` (the paper's experiments, judged by ground truth).
 
 use std::process::ExitCode;
 
+mod experiment;
 mod model_cmd;
-mod sweep_cmd;
 
 /// Every operator kind of palmflow, by the name graph files use in `kind:`.
 fn registry() -> palmflow_runtime::Registry {
@@ -23,6 +23,6 @@ fn registry() -> palmflow_runtime::Registry {
 }
 
 fn main() -> ExitCode {
-    let extra = |args: &[String]| model_cmd::dispatch(args).or_else(|| sweep_cmd::dispatch(args, &registry()));
+    let extra = |args: &[String]| model_cmd::dispatch(args).or_else(|| experiment::dispatch(args));
     palmflow_runtime::cli::main_with(registry(), Some(&extra))
 }

@@ -42,7 +42,11 @@ fn every_type_round_trips() {
     });
     roundtrip(EeTrajectory { n_knots: 3, hold: true, ..Default::default() });
     roundtrip(Image { width: 2, height: 2, data: vec![0, 64, 128, 255], ..Default::default() });
-    roundtrip(TaskStatus { reached_ns: [Some(3), None, None, None], ..Default::default() });
+    roundtrip(TaskStatus {
+        reached_ns: [Some(3), None, None, None, None, None, None, None],
+        succeeded_ns: Some(9),
+        ..Default::default()
+    });
     roundtrip(LoopDiagnostics { cycles: 10, deadline_misses: 1, ..Default::default() });
     roundtrip(SimGroundTruth { n_contacts: 1, ..Default::default() });
     roundtrip(OscDiagnostics { status: SolveStatus::Solved, ..Default::default() });

@@ -257,6 +257,8 @@ pub struct Setup {
     pub(crate) clock_step_ns: Option<u64>,
     pub(crate) latency_ns: u64,
     pub(crate) triggers: Option<Vec<usize>>,
+    /// Folder of the graph file; relative paths in parameters are resolved from it.
+    pub(crate) base_dir: std::path::PathBuf,
 }
 
 impl Setup {
@@ -277,7 +279,16 @@ impl Setup {
             clock_step_ns: None,
             latency_ns: 0,
             triggers: None,
+            base_dir: std::path::PathBuf::new(),
         }
+    }
+
+    /// Resolves a path given in this operator's parameters: a relative path is taken from the
+    /// folder of the graph file (as ROS 2 launch files and MuJoCo includes do), so a graph runs
+    /// the same from any working directory; an absolute path is kept.
+    pub fn resolve_path(&self, path: impl AsRef<std::path::Path>) -> std::path::PathBuf {
+        let path = path.as_ref();
+        if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) }
     }
 
     fn port_err(&self, message: String) -> OperatorError {

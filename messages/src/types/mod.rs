@@ -29,5 +29,5 @@ pub use osc_diagnostics::OscDiagnostics;
 pub use sim_ground_truth::{SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth};
 pub use solve_status::SolveStatus;
 pub use target::Target;
-pub use task_status::{TASK_MAX_PHASES, TaskOutcome, TaskStatus};
+pub use task_status::{TASK_MAX_TARGETS, TaskOutcome, TaskStatus};
 pub use tray_pose::TrayPose;

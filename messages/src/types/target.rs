@@ -7,9 +7,18 @@ pub struct Target {
     pub stamp_ns: u64,
     /// Sequence number of the producer.
     pub seq: u64,
-    /// Desired LCS state (layout of [`crate::LcsState`]).
+    /// Desired LCS state (layout of [`crate::LcsState`]; `x_des[3..7]` is the tray's target
+    /// orientation, w x y z).
     pub x_des: [f64; LCS_STATE_DIM],
-    /// Task phase index (0-based).
+    /// Task cycle, 0-based.
+    pub cycle: u32,
+    /// Target index in the cycle (0-based).
     pub phase: u32,
+    /// The palm gate's retry target (the tray put back on the supports), not target `phase`.
+    pub retrying: bool,
+    /// The target's idle time: how long the task stays once it is reached, s.
+    pub idle_s: f64,
+    /// The target's tray yaw, degrees, when the task judges it (None: the yaw is free).
+    pub yaw_deg: Option<f64>,
 }
-impl_message!(Target, "palmflow/Target/1");
+impl_message!(Target, "palmflow/Target/2");

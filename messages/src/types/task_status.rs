@@ -1,7 +1,7 @@
 use crate::impl_message;
 
-/// Largest number of task phases.
-pub const TASK_MAX_PHASES: usize = 4;
+/// Most targets of one task cycle.
+pub const TASK_MAX_TARGETS: usize = 8;
 
 /// Progress of the task sequencer.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
@@ -10,18 +10,29 @@ pub struct TaskStatus {
     pub stamp_ns: u64,
     /// Sequence number of the producer.
     pub seq: u64,
-    /// Current phase index.
+    /// Cycle being run, 0-based (the task's `cycles` repeat the target sequence without reset).
+    pub cycle: u32,
+    /// Index of the target being pursued in this cycle (== the number of targets once all are
+    /// reached).
     pub phase: u32,
-    /// Time each phase's target was reached, ns (None: not yet).
-    pub reached_ns: [Option<u64>; TASK_MAX_PHASES],
-    /// All phases done.
+    /// Time each target of this cycle was reached, ns (None: not yet; a new cycle or a retry of
+    /// the palm gate clears them).
+    pub reached_ns: [Option<u64>; TASK_MAX_TARGETS],
+    /// Cycles whose every target was reached.
+    pub cycles_done: u32,
+    /// When the task declared success (its last target of its last cycle reached), ns; the final
+    /// target is then held for the task's settle time before the run is `done`.
+    pub succeeded_ns: Option<u64>,
+    /// The run is over: it failed, or it succeeded and the settle time has passed.
     pub done: bool,
-    /// Done and every target reached within its threshold.
+    /// The task's own verdict: every target of every cycle reached (judged on the estimate).
     pub success: bool,
     /// How the run stands.
     pub outcome: TaskOutcome,
-    /// Times the palm gate started the drag over (the tray put back on the supports).
+    /// Times the palm gate started the drag over (the tray put back on the supports), all cycles.
     pub retries: u32,
+    /// A retry is putting the tray back on the supports.
+    pub retrying: bool,
 }
 
 /// How a task run stands or ended.
@@ -39,10 +50,9 @@ pub enum TaskOutcome {
     /// The estimated state was not finite.
     BadState,
     /// The tray strayed farther than the task's `hold_radius_m` from a reached target during its
-    /// idle time (appended last, so the other variants keep their wire tags).
+    /// idle time.
     TrayLost,
-    /// The palm did not get under the tray before the lift within the task's palm gate timeout
-    /// (appended last).
+    /// The palm did not get under the tray before the lift within the task's palm gate timeout.
     PalmNotUnderTray,
 }
-impl_message!(TaskStatus, "palmflow/TaskStatus/2");
+impl_message!(TaskStatus, "palmflow/TaskStatus/3");

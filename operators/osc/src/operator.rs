@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OscOpParams {
-    /// Robot URDF with the EE disk, relative to the working directory. Default `models/panda_with_disk.urdf`.
+    /// Robot URDF with the EE disk, relative to the graph file's folder. Default `models/panda_with_disk.urdf`.
     pub urdf: String,
     /// Controller gains, weights and limits (defaults: the paper's authors' values).
     pub controller: OscParams,
@@ -106,8 +106,9 @@ impl Operator for OscOp {
     fn new(p: OscOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let name = setup.operator_name().to_string();
         let err = |message: String| OperatorError::Setup { operator: name.clone(), message };
-        let model = Model::from_urdf_file(p.urdf.as_ref())
-            .map_err(|e| err(format!("params.urdf `{}`: {e} (paths are relative to the working directory)", p.urdf)))?;
+        let model = Model::from_urdf_file(&setup.resolve_path(&p.urdf)).map_err(|e| {
+            err(format!("params.urdf `{}`: {e} (relative paths are taken from the graph file's folder)", p.urdf))
+        })?;
         let mut oscs = vec![Osc::new(model.clone(), p.controller).map_err(|e| err(e.to_string()))?];
         for (i, step) in p.schedule.iter().enumerate() {
             oscs.push(

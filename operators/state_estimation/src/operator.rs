@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StateEstimationParams {
-    /// Robot URDF with the EE disk, relative to the working directory. Default `models/panda_with_disk.urdf`.
+    /// Robot URDF with the EE disk, relative to the graph file's folder. Default `models/panda_with_disk.urdf`.
     pub urdf: String,
     /// EE frame in that URDF. Default `ee_disk`.
     pub ee_frame: String,
@@ -56,8 +56,8 @@ impl Operator for StateEstimationOp {
 
     fn new(p: StateEstimationParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let setup_err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
-        let model = Model::from_urdf_file(p.urdf.as_ref()).map_err(|e| {
-            setup_err(format!("params.urdf `{}`: {e} (paths are relative to the working directory)", p.urdf))
+        let model = Model::from_urdf_file(&setup.resolve_path(&p.urdf)).map_err(|e| {
+            setup_err(format!("params.urdf `{}`: {e} (relative paths are taken from the graph file's folder)", p.urdf))
         })?;
         let ee = EeKinematics::new(model, &p.ee_frame).map_err(|e| setup_err(format!("params.ee_frame: {e}")))?;
         let filter = TrayFilter::new(p.tray_filter).map_err(|e| setup_err(e.to_string()))?;

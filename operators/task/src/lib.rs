@@ -1,26 +1,36 @@
 //! The tray-retrieval task of the paper (Table I): a target sequencer for C3.
 //!
 //! Targets are visited in order. Target `k` is *reached* when the tray position is within
-//! `threshold_m` (5 cm) of its tray target; the sequencer then waits `idle_s` (0.5 s at the first
+//! `threshold_m` (5 cm) of its tray target and, for a target with a `yaw_deg`, the tray's yaw
+//! within `yaw_threshold_deg` of it; the sequencer then waits `idle_s` (0.5 s at the first
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
+//! The sequence runs `cycles` times without reset (the paper's reliability test: T1, T2, T3, T1,
+//! ...): a cycle ends when its last target is reached, and the next starts at once.
 //! The idle times are minimums: with a [`PalmGate`] (graph.yaml uses one at target 1) the lift
 //! also waits until the estimated tray centre is over the palm. A palm that does not get there
 //! in time makes the sequencer put the tray back on the supports and drag it again (up to
-//! [`PalmGate::retries`] times), then ends the run with [`Outcome::PalmNotUnderTray`] before the
-//! tray is lifted.
-//! Like that code, the idle timer starts at the first entry and does not restart if the tray
-//! leaves the ball again (but it is measured exactly, without their whole-second truncation).
-//! Unlike that code, a tray that strays farther than `hold_radius_m` from a reached target during
-//! its idle time ends the run ([`Outcome::TrayLost`]): a tray that slid off the palm during the
-//! hold at the second target would otherwise "reach" the third target (back on the supports) at
-//! once and count as a success.
+//! [`PalmGate::retries`] times per cycle), then ends the run with [`Outcome::PalmNotUnderTray`]
+//! before the tray is lifted.
+//! Like the authors' code, the idle timer starts at the first entry and does not restart if the
+//! tray leaves the ball again (but it is measured exactly, without their whole-second
+//! truncation). Unlike that code, a tray that strays farther than `hold_radius_m` from a reached
+//! target during its idle time ends the run ([`Outcome::TrayLost`]): a tray that slid off the
+//! palm during the hold at the second target would otherwise "reach" the third target (back on
+//! the supports) at once and count as a success.
+//!
+//! Once the last target of the last cycle is reached the task declares [`Outcome::Success`]
+//! (its own verdict, judged on the estimate) and keeps giving the final target for `settle_s`,
+//! so the place can be judged physically (the report's ground-truth verdict: the tray at rest
+//! on the supports); then [`TaskOutput::finished`] is set and the run ends. A failure finishes
+//! the run at once.
 //!
 //! Each update produces the C3 target `x_des` (19-dim LCS layout
-//! `[p_ee(3), q_tray(wxyz), p_tray(3), v_ee(3), w_tray(3), v_tray(3)]`): the EE and tray targets, a
-//! flat tray, zero velocities except the tray's desired angular velocity, which is the axis-angle
-//! orientation error `log(q_des q_tray^-1)` (notes section 3.8), and the task outcome: success once
-//! the last target is reached, failure if the tray falls, leaves the workspace, is lost from a
-//! reached target, or time runs out.
+//! `[p_ee(3), q_tray(wxyz), p_tray(3), v_ee(3), w_tray(3), v_tray(3)]`): the EE and tray targets,
+//! the tray's target orientation `q_des` (a rotation by `yaw_deg` about z, else flat and
+//! identity), zero velocities except the tray's desired angular velocity, which is the
+//! axis-angle orientation error `log(q_des q_tray^-1)` (world frame; paper appendix X-B, notes
+//! section 3.8), and the task outcome: success once the last target is reached, failure if the
+//! tray falls, leaves the workspace, is lost from a reached target, or a cycle runs out of time.
 
 #[cfg(feature = "closed-loop")]
 pub mod closed_loop;
@@ -30,11 +40,13 @@ pub mod operator;
 pub mod plots;
 #[cfg(feature = "operator")]
 pub mod report;
+#[cfg(feature = "operator")]
+pub mod verdict;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Most targets a task may have.
+/// Most targets of one cycle.
 pub const MAX_TARGETS: usize = 8;
 
 /// One target of the sequence.
@@ -47,30 +59,63 @@ pub struct TargetSpec {
     pub ee: [f64; 3],
     /// Time to stay after reaching this target before the next is given, s.
     pub idle_s: f64,
+    /// Tray yaw target (rotation about world z from the flat identity orientation), degrees.
+    /// Default none: the tray's target orientation is flat with yaw free of any check (Table I).
+    /// With a yaw, the target is reached only with the yaw within the task's `yaw_threshold_deg`.
+    #[serde(default)]
+    pub yaw_deg: Option<f64>,
+}
+
+impl TargetSpec {
+    /// The tray's target orientation: `yaw_deg` about z, or the identity.
+    pub fn orientation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_deg.unwrap_or(0.0).to_radians())
+    }
+}
+
+/// Yaw of `q` (rotation about world z of its x axis projected on the ground plane), rad.
+pub fn yaw_of(q: &UnitQuaternion<f64>) -> f64 {
+    let x = q * Vector3::x();
+    x.y.atan2(x.x)
+}
+
+/// `a - b` wrapped into (-pi, pi], rad.
+pub fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    if d > std::f64::consts::PI { d - std::f64::consts::TAU } else { d }
 }
 
 /// Task parameters; defaults are the paper's Table I.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TaskParams {
+    /// The targets of one cycle, in order (1 to [`MAX_TARGETS`]).
     pub targets: Vec<TargetSpec>,
+    /// Times the target sequence is run, without reset (the paper's reliability test runs
+    /// T1, T2, T3, T1, ...). Default 1.
+    pub cycles: u32,
     /// Distance of the tray to its target that counts as reached, m. Default 0.05.
     pub threshold_m: f64,
+    /// Yaw error that counts as reached for a target with a `yaw_deg`, degrees. Default 10.
+    pub yaw_threshold_deg: f64,
     /// Once a target is reached, the tray must stay within this distance of it until the next
     /// target is given (its idle time), m; farther is [`Outcome::TrayLost`]. Default 0.2 (the
     /// closed-loop harness measures at most 0.14 in runs that hold the tray, with the filtered
     /// 10 Hz pose, and 0.25-0.40 when the tray slides off the palm).
     pub hold_radius_m: f64,
-    /// A run that has not succeeded by this time fails, s. Default 20.
+    /// A cycle that has not succeeded this long after it started fails, s. Default 20.
     pub time_limit_s: f64,
+    /// After the success the final target is held this long before the run finishes, so the
+    /// place can be judged (the tray at rest on the supports), s. Default 2.
+    pub settle_s: f64,
     /// The tray counts as fallen below this height, m. Default 0.35 (the supports' top is 0.474).
     pub fall_z_m: f64,
     /// The tray must stay inside this box (world, m): `[x_min, y_min, z_min]`.
     pub workspace_min: [f64; 3],
     /// Upper corner of the tray workspace box, m.
     pub workspace_max: [f64; 3],
-    /// Holds the sequence at one target until the palm is under the tray (see [`PalmGate`]).
-    /// Default none (Table I: the next target follows the idle time).
+    /// Holds the sequence at one target until the palm is under the tray (see [`PalmGate`]), in
+    /// every cycle. Default none (Table I: the next target follows the idle time).
     pub palm_gate: Option<PalmGate>,
 }
 
@@ -78,13 +123,16 @@ impl Default for TaskParams {
     fn default() -> Self {
         Self {
             targets: vec![
-                TargetSpec { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5 },
-                TargetSpec { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0 },
-                TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0 },
+                TargetSpec { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5, yaw_deg: None },
+                TargetSpec { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0, yaw_deg: None },
+                TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, yaw_deg: None },
             ],
+            cycles: 1,
             threshold_m: 0.05,
+            yaw_threshold_deg: 10.0,
             hold_radius_m: 0.2,
             time_limit_s: 20.0,
+            settle_s: 2.0,
             fall_z_m: 0.35,
             workspace_min: [0.1, -0.5, 0.35],
             workspace_max: [1.2, 0.5, 1.2],
@@ -123,7 +171,7 @@ pub struct PalmGate {
     pub dwell_s: f64,
     /// Longest wait for the palm past the idle time, s. Default 1.
     pub timeout_s: f64,
-    /// Times a timed-out gate starts over instead of ending the run. Default 0.
+    /// Times a timed-out gate starts over instead of ending the run, per cycle. Default 0.
     pub retries: u32,
     /// Where a retry first puts the tray back, with its idle time (then the gated target and
     /// everything before it are pursued again). Default: back on the supports where it started,
@@ -139,7 +187,7 @@ impl Default for PalmGate {
             dwell_s: 0.1,
             timeout_s: 1.0,
             retries: 0,
-            retry: TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.5 },
+            retry: TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.5, yaw_deg: None },
         }
     }
 }
@@ -169,15 +217,27 @@ impl TaskParams {
             if !(t.idle_s.is_finite() && t.idle_s >= 0.0) {
                 return err(format!("targets[{i}].idle_s"), t.idle_s.to_string(), "must be >= 0 s");
             }
+            if let Some(y) = t.yaw_deg
+                && !(y.is_finite() && y.abs() <= 180.0)
+            {
+                return err(format!("targets[{i}].yaw_deg"), y.to_string(), "must be in [-180, 180] degrees");
+            }
+        }
+        if self.cycles == 0 {
+            return err("cycles".into(), "0".into(), "must be >= 1");
         }
         for (field, v) in [
             ("threshold_m", self.threshold_m),
+            ("yaw_threshold_deg", self.yaw_threshold_deg),
             ("hold_radius_m", self.hold_radius_m),
             ("time_limit_s", self.time_limit_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return err(field.into(), v.to_string(), "must be a positive number");
             }
+        }
+        if !(self.settle_s.is_finite() && self.settle_s >= 0.0) {
+            return err("settle_s".into(), self.settle_s.to_string(), "must be >= 0 s");
         }
         if !self.fall_z_m.is_finite() {
             return err("fall_z_m".into(), self.fall_z_m.to_string(), "must be finite");
@@ -240,13 +300,21 @@ pub enum Outcome {
 pub struct TaskOutput {
     /// C3 target, 19-dim LCS layout.
     pub x_des: [f64; 19],
-    /// Index of the target being pursued (== number of targets once all are done).
+    /// Cycle being run, 0-based.
+    pub cycle: u32,
+    /// Index of the target being pursued in this cycle (== number of targets once all are done).
     pub phase: usize,
-    /// When each target was first reached, s (NaN = not yet; a retry clears the targets it
-    /// pursues again).
+    /// When each target of this cycle was first reached, s (NaN = not yet; a new cycle, or a
+    /// retry for the targets it pursues again, clears them).
     pub reached_at_s: [f64; MAX_TARGETS],
+    /// Cycles whose every target was reached.
+    pub cycles_done: u32,
+    /// When the last target of the last cycle was reached, s (NaN = not yet).
+    pub succeeded_at_s: f64,
     pub outcome: Outcome,
-    /// Retries of the [`PalmGate`] started so far.
+    /// The run is over: it failed, or it succeeded and `settle_s` has passed.
+    pub finished: bool,
+    /// Retries of the [`PalmGate`] started so far, all cycles.
     pub retries: u32,
     /// A retry is putting the tray back ([`PalmGate::retry`]).
     pub retrying: bool,
@@ -257,7 +325,10 @@ pub struct TaskOutput {
 pub struct TaskSequencer {
     params: TaskParams,
     out: TaskOutput,
-    t_start_s: Option<f64>,
+    /// When the current cycle started, s.
+    cycle_start_s: Option<f64>,
+    /// Retries started in this cycle.
+    cycle_retries: u32,
     /// Since when the palm has been under the tray (the [`PalmGate`]'s dwell), s.
     under_since_s: Option<f64>,
     /// When a retry's tray target was reached, s.
@@ -270,14 +341,19 @@ impl TaskSequencer {
         let mut s = Self {
             out: TaskOutput {
                 x_des: [0.0; 19],
+                cycle: 0,
                 phase: 0,
                 reached_at_s: [f64::NAN; MAX_TARGETS],
+                cycles_done: 0,
+                succeeded_at_s: f64::NAN,
                 outcome: Outcome::Running,
+                finished: false,
                 retries: 0,
                 retrying: false,
             },
             params,
-            t_start_s: None,
+            cycle_start_s: None,
+            cycle_retries: 0,
             under_since_s: None,
             retry_reached_s: None,
         };
@@ -294,15 +370,39 @@ impl TaskSequencer {
         &self.out
     }
 
+    /// Whether the tray at `p_tray`, `q_tray` is within the thresholds of `spec`.
+    pub fn at_target(&self, spec: &TargetSpec, p_tray: &Vector3<f64>, q_tray: &UnitQuaternion<f64>) -> bool {
+        let near = (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m;
+        let turned = spec.yaw_deg.is_none_or(|y| {
+            angle_diff(yaw_of(q_tray), y.to_radians()).abs() <= self.params.yaw_threshold_deg.to_radians()
+        });
+        near && turned
+    }
+
     /// Advances the sequence with the LCS state `x` at time `t_s`. Once the outcome is decided
-    /// it no longer changes.
+    /// it no longer changes; after a success the final target is held for `settle_s`.
     pub fn update(&mut self, t_s: f64, x: &[f64; 19]) -> &TaskOutput {
-        if self.out.outcome != Outcome::Running {
+        if self.out.finished {
             return &self.out;
         }
-        let t0 = *self.t_start_s.get_or_insert(t_s);
+        if self.out.outcome == Outcome::Success {
+            // Settling: the final target stays; its angular velocity target follows the tray.
+            self.out.finished = t_s - self.out.succeeded_at_s >= self.params.settle_s;
+            if x[3..7].iter().all(|v| v.is_finite()) {
+                let q_tray = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+                let last = self.params.targets[self.params.targets.len() - 1];
+                self.write_target(&last, &q_tray);
+            }
+            return &self.out;
+        }
+        if self.out.outcome != Outcome::Running {
+            self.out.finished = true;
+            return &self.out;
+        }
+        let t0 = *self.cycle_start_s.get_or_insert(t_s);
         if !x.iter().all(|v| v.is_finite()) || !t_s.is_finite() {
             self.out.outcome = Outcome::BadState;
+            self.out.finished = true;
             return &self.out;
         }
         let p_tray = Vector3::new(x[7], x[8], x[9]);
@@ -311,54 +411,25 @@ impl TaskSequencer {
         if self.out.retrying {
             self.advance_retry(t_s, &p_tray);
         } else if self.out.phase < n {
-            let k = self.out.phase;
-            let spec = self.params.targets[k];
-            if self.out.reached_at_s[k].is_nan() && (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m
-            {
-                self.out.reached_at_s[k] = t_s;
-            }
-            let reached = self.out.reached_at_s[k];
-            if !reached.is_nan() && (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
-                self.out.outcome = Outcome::TrayLost;
-            } else if !reached.is_nan() {
-                let idle_done = t_s - reached >= spec.idle_s;
-                match self.params.palm_gate.filter(|g| g.target == k) {
-                    None if idle_done => self.out.phase += 1,
-                    None => {}
-                    Some(g) => {
-                        // The dwell may run during the idle time: a palm already under the tray
-                        // adds no wait.
-                        let offset_m = (p_tray - Vector3::new(x[0], x[1], x[2])).xy().norm();
-                        let since_s = if offset_m <= g.max_offset_m {
-                            *self.under_since_s.get_or_insert(t_s)
-                        } else {
-                            self.under_since_s = None;
-                            f64::INFINITY
-                        };
-                        if idle_done && t_s - since_s >= g.dwell_s {
-                            self.out.phase += 1;
-                        } else if t_s - reached - spec.idle_s > g.timeout_s {
-                            if self.out.retries < g.retries {
-                                // Start over: the tray goes back, then the targets up to the
-                                // gated one are pursued again.
-                                self.out.retries += 1;
-                                self.out.retrying = true;
-                                self.retry_reached_s = None;
-                                self.under_since_s = None;
-                                self.out.phase = 0;
-                                self.out.reached_at_s[..=k].fill(f64::NAN);
-                            } else {
-                                self.out.outcome = Outcome::PalmNotUnderTray;
-                            }
-                        }
-                    }
-                }
-            }
+            self.advance_target(t_s, x, &p_tray, &q_tray);
         }
         if self.out.outcome != Outcome::Running {
             // Lost from a reached target, or the palm gate timed out (decided above).
         } else if self.out.phase == n {
-            self.out.outcome = Outcome::Success;
+            self.out.cycles_done += 1;
+            if self.out.cycles_done == self.params.cycles {
+                self.out.outcome = Outcome::Success;
+                self.out.succeeded_at_s = t_s;
+                self.out.finished = self.params.settle_s == 0.0;
+            } else {
+                // The next cycle starts at once, from where the tray is.
+                self.out.cycle += 1;
+                self.out.phase = 0;
+                self.out.reached_at_s = [f64::NAN; MAX_TARGETS];
+                self.cycle_start_s = Some(t_s);
+                self.cycle_retries = 0;
+                self.under_since_s = None;
+            }
         } else if p_tray.z < self.params.fall_z_m {
             self.out.outcome = Outcome::TrayFell;
         } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
@@ -366,12 +437,65 @@ impl TaskSequencer {
         } else if t_s - t0 > self.params.time_limit_s {
             self.out.outcome = Outcome::TimeLimit;
         }
+        if !matches!(self.out.outcome, Outcome::Running | Outcome::Success) {
+            self.out.finished = true;
+        }
         let spec = match self.params.palm_gate {
             Some(g) if self.out.retrying => g.retry,
             _ => self.params.targets[self.out.phase.min(n - 1)],
         };
         self.write_target(&spec, &q_tray);
         &self.out
+    }
+
+    /// Target `phase` of this cycle: reached, held, released after its idle time (and the palm
+    /// gate), or lost.
+    fn advance_target(&mut self, t_s: f64, x: &[f64; 19], p_tray: &Vector3<f64>, q_tray: &UnitQuaternion<f64>) {
+        let k = self.out.phase;
+        let spec = self.params.targets[k];
+        if self.out.reached_at_s[k].is_nan() && self.at_target(&spec, p_tray, q_tray) {
+            self.out.reached_at_s[k] = t_s;
+        }
+        let reached = self.out.reached_at_s[k];
+        if reached.is_nan() {
+            return;
+        }
+        if (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
+            self.out.outcome = Outcome::TrayLost;
+            return;
+        }
+        let idle_done = t_s - reached >= spec.idle_s;
+        let Some(g) = self.params.palm_gate.filter(|g| g.target == k) else {
+            if idle_done {
+                self.out.phase += 1;
+            }
+            return;
+        };
+        // The dwell may run during the idle time: a palm already under the tray adds no wait.
+        let offset_m = (p_tray - Vector3::new(x[0], x[1], x[2])).xy().norm();
+        let since_s = if offset_m <= g.max_offset_m {
+            *self.under_since_s.get_or_insert(t_s)
+        } else {
+            self.under_since_s = None;
+            f64::INFINITY
+        };
+        if idle_done && t_s - since_s >= g.dwell_s {
+            self.out.phase += 1;
+        } else if t_s - reached - spec.idle_s > g.timeout_s {
+            if self.cycle_retries < g.retries {
+                // Start over: the tray goes back, then the targets up to the gated one are
+                // pursued again.
+                self.cycle_retries += 1;
+                self.out.retries += 1;
+                self.out.retrying = true;
+                self.retry_reached_s = None;
+                self.under_since_s = None;
+                self.out.phase = 0;
+                self.out.reached_at_s[..=k].fill(f64::NAN);
+            } else {
+                self.out.outcome = Outcome::PalmNotUnderTray;
+            }
+        }
     }
 
     /// A retry: once the tray is back at [`PalmGate::retry`] and its idle time has passed, the
@@ -387,13 +511,14 @@ impl TaskSequencer {
     }
 
     fn write_target(&mut self, spec: &TargetSpec, q_tray: &UnitQuaternion<f64>) {
+        let q_des = spec.orientation();
         let x = &mut self.out.x_des;
         *x = [0.0; 19];
         x[0..3].copy_from_slice(&spec.ee);
-        x[3] = 1.0; // flat tray, identity quaternion (w x y z)
+        x[3..7].copy_from_slice(&[q_des.w, q_des.i, q_des.j, q_des.k]);
         x[7..10].copy_from_slice(&spec.tray);
-        // Desired tray angular velocity: the orientation error log(q_des * q_tray^-1), q_des = I.
-        let w = q_tray.inverse().scaled_axis();
+        // Desired tray angular velocity: the orientation error log(q_des * q_tray^-1), world frame.
+        let w = (q_des * q_tray.inverse()).scaled_axis();
         x[13..16].copy_from_slice(w.as_slice());
     }
 }
@@ -620,6 +745,13 @@ mod tests {
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "hold_radius_m");
         let p = TaskParams { targets: vec![], ..Default::default() };
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets");
+        let p = TaskParams { cycles: 0, ..Default::default() };
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "cycles");
+        let p = TaskParams { settle_s: -1.0, ..Default::default() };
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "settle_s");
+        let mut p = TaskParams::default();
+        p.targets[2].yaw_deg = Some(f64::NAN);
+        assert_eq!(TaskSequencer::new(p).unwrap_err().field, "targets[2].yaw_deg");
         let gate = |g: PalmGate| TaskParams { palm_gate: Some(g), ..Default::default() };
         let p = gate(PalmGate { target: 3, ..Default::default() });
         assert_eq!(TaskSequencer::new(p).unwrap_err().field, "palm_gate.target");
@@ -636,5 +768,108 @@ mod tests {
         g.retry.idle_s = -1.0;
         assert_eq!(TaskSequencer::new(gate(g)).unwrap_err().field, "palm_gate.retry.idle_s");
         assert!(TaskSequencer::new(gate(PalmGate { dwell_s: 0.0, ..Default::default() })).is_ok());
+    }
+
+    fn cycles(n: u32) -> TaskSequencer {
+        TaskSequencer::new(TaskParams { cycles: n, settle_s: 1.0, ..Default::default() }).unwrap()
+    }
+
+    /// Walks one cycle of Table I from `t0`, the tray teleported to each target in turn.
+    fn walk_cycle(s: &mut TaskSequencer, t0: f64) -> f64 {
+        s.update(t0, &state([0.46, 0.0, 0.485]));
+        s.update(t0 + 0.5, &state([0.46, 0.0, 0.485]));
+        s.update(t0 + 0.6, &state([0.45, 0.0, 0.59]));
+        s.update(t0 + 3.6, &state([0.45, 0.0, 0.59]));
+        s.update(t0 + 4.0, &state([0.69, 0.0, 0.485]));
+        t0 + 4.0
+    }
+
+    #[test]
+    fn cycles_repeat_the_targets_without_reset_and_count() {
+        let mut s = cycles(2);
+        let t = walk_cycle(&mut s, 0.0);
+        let o = *s.output();
+        assert_eq!((o.cycle, o.phase, o.cycles_done, o.outcome), (1, 0, 1, Outcome::Running));
+        assert!(o.reached_at_s.iter().all(|r| r.is_nan()), "a new cycle clears its reached times");
+        assert_eq!(o.x_des[7..10], [0.45, 0.0, 0.485], "T1 again");
+        let t = walk_cycle(&mut s, t + 0.001);
+        let o = *s.output();
+        assert_eq!((o.cycles_done, o.outcome, o.finished), (2, Outcome::Success, false));
+        assert_eq!(o.succeeded_at_s, t);
+        // The final target is held for settle_s, then the run finishes.
+        s.update(t + 0.999, &state([0.69, 0.0, 0.485]));
+        assert!(!s.output().finished);
+        assert_eq!(s.output().x_des[7..10], [0.7, 0.0, 0.485]);
+        s.update(t + 1.0, &state([0.69, 0.0, 0.485]));
+        assert!(s.output().finished);
+        assert_eq!(s.output().outcome, Outcome::Success, "settling does not change the task's verdict");
+    }
+
+    #[test]
+    fn the_time_limit_and_the_palm_gate_apply_per_cycle() {
+        let mut s = TaskSequencer::new(TaskParams {
+            cycles: 3,
+            time_limit_s: 6.0,
+            palm_gate: Some(PalmGate { retries: 1, ..Default::default() }),
+            ..Default::default()
+        })
+        .unwrap();
+        // Cycle 1 uses its retry; its time limit (6 s) is not the run's.
+        let off = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]);
+        let under = state_with_ee([0.45, 0.0, 0.47], [0.46, 0.0, 0.485]);
+        s.update(0.0, &off);
+        s.update(1.501, &off);
+        assert!(s.output().retrying);
+        s.update(1.6, &state([0.69, 0.0, 0.485]));
+        s.update(2.1, &state([0.69, 0.0, 0.485]));
+        assert!(!s.output().retrying);
+        s.update(2.2, &under);
+        s.update(2.7, &under);
+        assert_eq!(s.output().phase, 1);
+        s.update(2.8, &state([0.45, 0.0, 0.59]));
+        s.update(5.8, &state([0.45, 0.0, 0.59]));
+        s.update(5.9, &state([0.69, 0.0, 0.485]));
+        assert_eq!((s.output().cycle, s.output().cycles_done), (1, 1), "cycle 1 done at 5.9 s");
+        // Cycle 2: the gate has its retry again.
+        s.update(6.0, &off);
+        s.update(7.501, &off);
+        assert_eq!((s.output().retrying, s.output().retries), (true, 2), "a fresh retry budget");
+        assert_eq!(s.output().outcome, Outcome::Running, "7.5 s into the run, 1.6 s into cycle 2");
+        // Cycle 2 runs out of its own time.
+        s.update(11.8, &state([0.69, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::Running);
+        s.update(11.95, &state([0.69, 0.0, 0.485]));
+        assert_eq!(s.output().outcome, Outcome::TimeLimit);
+        assert!(s.output().finished, "a failure finishes at once");
+    }
+
+    #[test]
+    fn a_target_with_a_yaw_needs_the_orientation_too() {
+        let target = TargetSpec { tray: [0.55, 0.0, 0.485], ee: [0.55, 0.0, 0.469], idle_s: 0.0, yaw_deg: Some(0.0) };
+        let p = TaskParams { targets: vec![target], settle_s: 0.0, ..Default::default() };
+        let mut s = TaskSequencer::new(p).unwrap();
+        let turned = |deg: f64| {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), deg.to_radians());
+            let mut x = state([0.55, 0.01, 0.485]);
+            x[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+            x
+        };
+        s.update(0.0, &turned(45.0));
+        assert_eq!(s.output().outcome, Outcome::Running, "in position, 45 deg off");
+        // The angular velocity target turns the tray back: -45 deg about z.
+        let w = Vector3::from_column_slice(&s.output().x_des[13..16]);
+        assert!((w - Vector3::new(0.0, 0.0, -45f64.to_radians())).norm() < 1e-12, "{w}");
+        s.update(0.1, &turned(10.5));
+        assert_eq!(s.output().outcome, Outcome::Running);
+        s.update(0.2, &turned(-9.5));
+        assert_eq!((s.output().outcome, s.output().finished), (Outcome::Success, true));
+        // A turned target: q_des in x_des, the error measured from it, wrapped across +-180.
+        let t = TargetSpec { yaw_deg: Some(175.0), ..target };
+        let s = TaskSequencer::new(TaskParams { targets: vec![t], ..Default::default() }).unwrap();
+        let q = t.orientation();
+        assert_eq!(s.output().x_des[3..7], [q.w, q.i, q.j, q.k]);
+        let near = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), (-177f64).to_radians());
+        assert!(s.at_target(&t, &Vector3::new(0.55, 0.0, 0.485), &near), "8 deg apart across the wrap");
+        assert!((angle_diff(3.0, -3.0) - (6.0 - std::f64::consts::TAU)).abs() < 1e-12);
     }
 }

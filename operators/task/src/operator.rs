@@ -4,7 +4,7 @@
 pub use crate::report::{ReportOp, ReportParams, RunSummary};
 
 use crate::{Outcome, TaskParams, TaskSequencer};
-use palmflow_messages::{LcsState, TASK_MAX_PHASES, Target, TaskOutcome, TaskStatus};
+use palmflow_messages::{LcsState, TASK_MAX_TARGETS, Target, TaskOutcome, TaskStatus};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };
@@ -15,9 +15,9 @@ impl Params for TaskParams {
             check.require(false, &e.field, e.rule, e.value);
         }
         check.require(
-            self.targets.len() <= TASK_MAX_PHASES,
+            self.targets.len() <= TASK_MAX_TARGETS,
             "targets",
-            "at most 4 targets fit the status message",
+            "at most 8 targets a cycle fit the status message",
             self.targets.len(),
         );
     }
@@ -52,9 +52,12 @@ impl Operator for TaskOp {
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         // Publish the first target right away so C3 can start before the first state.
         let (x_des, now_ns) = (self.seq_fsm.output().x_des, io.now_ns());
+        let first = self.seq_fsm.params().targets[0];
         let t = io.write(&self.target);
         t.stamp_ns = now_ns;
         t.x_des = x_des;
+        t.idle_s = first.idle_s;
+        t.yaw_deg = first.yaw_deg;
         Ok(())
     }
 
@@ -63,20 +66,36 @@ impl Operator for TaskOp {
         let Some(x) = io.read_fresh(&self.state).map(|s| s.x) else { return Ok(()) };
         let out = *self.seq_fsm.update(now_ns as f64 * 1e-9, &x);
         self.seq += 1;
+        // The target given: the retry's, or target `phase` of the cycle (the last while settling).
+        let p = self.seq_fsm.params();
+        let last = p.targets.len() - 1;
+        let given = match p.palm_gate {
+            Some(g) if out.retrying => g.retry,
+            _ => p.targets[out.phase.min(last)],
+        };
         let t = io.write(&self.target);
         t.stamp_ns = now_ns;
         t.seq = self.seq;
         t.x_des = out.x_des;
-        t.phase = out.phase as u32;
+        t.cycle = out.cycle;
+        t.phase = out.phase.min(last) as u32;
+        t.retrying = out.retrying;
+        t.idle_s = given.idle_s;
+        t.yaw_deg = given.yaw_deg;
+        let ns = |t_s: f64| (!t_s.is_nan()).then(|| (t_s * 1e9).round() as u64);
         let s = io.write(&self.status);
         s.stamp_ns = now_ns;
         s.seq = self.seq;
+        s.cycle = out.cycle;
         s.phase = out.phase as u32;
         for (dst, r) in s.reached_ns.iter_mut().zip(out.reached_at_s) {
-            *dst = (!r.is_nan()).then(|| (r * 1e9).round() as u64);
+            *dst = ns(r);
         }
+        s.cycles_done = out.cycles_done;
+        s.succeeded_ns = ns(out.succeeded_at_s);
         s.retries = out.retries;
-        s.done = out.outcome != Outcome::Running;
+        s.retrying = out.retrying;
+        s.done = out.finished;
         s.success = out.outcome == Outcome::Success;
         s.outcome = match out.outcome {
             Outcome::Running => TaskOutcome::Running,

@@ -14,6 +14,8 @@ use std::fmt::Write as _;
 
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
+/// The colour type of [`Series`] and [`Rule`].
+pub use plotters::style::RGBColor;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// A figure that could not be drawn (a plotters error; does not happen with the SVG backend

@@ -26,6 +26,7 @@ use palmflow_runtime::{Input, Io, Operator, OperatorError, ParamCheck, Params, P
 use serde::{Deserialize, Serialize};
 
 use crate::plots::{self, C3Solve, ContactForces, EstimationError, RunSeries, TargetStep};
+use crate::verdict::{GroundTruthJudge, GroundTruthVerdict, VerdictParams};
 
 /// Graph time the buffers hold without thinning, s (10 min).
 pub const RESERVED_SIM_S: f64 = 600.0;
@@ -44,17 +45,25 @@ const PAIR_WINDOW: usize = 256;
 pub struct ReportParams {
     /// Rate of the plotted series, Hz of graph time. Default 100.
     pub plot_rate_hz: f64,
+    /// Thresholds of the ground-truth verdict (used when `truth` is wired).
+    pub verdict: VerdictParams,
 }
 
 impl Default for ReportParams {
     fn default() -> Self {
-        Self { plot_rate_hz: 100.0 }
+        Self { plot_rate_hz: 100.0, verdict: VerdictParams::default() }
     }
 }
 
 impl Params for ReportParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.in_range("plot_rate_hz", self.plot_rate_hz, 0.1, 10_000.0);
+        let v = &self.verdict;
+        check.in_range("verdict.threshold_m", v.threshold_m, 1e-4, 1.0);
+        check.in_range("verdict.yaw_threshold_deg", v.yaw_threshold_deg, 0.01, 180.0);
+        check.in_range("verdict.rest_speed_mps", v.rest_speed_mps, 1e-5, 1.0);
+        check.in_range("verdict.share_min", v.share_min, 0.0, 0.999);
+        check.in_range("verdict.min_rest_s", v.min_rest_s, 0.0, 60.0);
     }
 }
 
@@ -264,11 +273,23 @@ pub struct TrayAtEnd {
 /// The summary of a task run (`operators.report` in `summary.json`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct RunSummary {
+    /// The verdict of the run: by ground truth in simulation (`truth` wired), else the task's
+    /// own (`judged_by` says which).
     pub success: bool,
+    /// `ground truth` or `task (no ground truth: hardware)`.
+    pub judged_by: String,
+    /// The task sequencer's own verdict, judged on the state estimate.
+    pub task_success: bool,
+    /// The task's outcome (`Success`, `TrayFell`, ...).
     pub outcome: String,
-    /// Sim (graph) time at which each target given so far was first reached, s (None: not
-    /// reached); every target of the task once it succeeded.
+    /// Sim (graph) time at which the task declared each target given reached, s (None: not
+    /// reached), every cycle in order.
     pub reached_s: Vec<Option<f64>>,
+    /// Task cycles whose every target the task declared reached.
+    pub cycles_done: u32,
+    /// The ground-truth verdict (needs `truth`): every target truly reached, the place
+    /// completed, and every declaration the truth contradicts.
+    pub ground_truth: Option<GroundTruthVerdict>,
     /// Times the task's palm gate put the tray back and started the drag over.
     pub retries: u32,
     /// Graph time of the last status, s.
@@ -322,6 +343,7 @@ pub struct RunLog {
     pos_err: ErrorAccum,
     vel_err: ErrorAccum,
     pairer: StampPairer<TrayPv, TrayPv>,
+    judge: GroundTruthJudge,
     last_ns: u64,
 }
 
@@ -393,6 +415,7 @@ impl RunLog {
             pos_err: ErrorAccum::new(),
             vel_err: ErrorAccum::new(),
             pairer: StampPairer::new(PAIR_WINDOW),
+            judge: GroundTruthJudge::new(params.verdict.clone()),
             last_ns: 0,
         }
     }
@@ -403,12 +426,20 @@ impl RunLog {
 
     pub fn on_status(&mut self, s: &TaskStatus) {
         self.saw(s.stamp_ns);
+        self.judge.on_status(s);
         self.status = Some(s.clone());
+    }
+
+    /// The ground-truth verdict so far (None without ground truth).
+    pub fn ground_truth(&self) -> Option<GroundTruthVerdict> {
+        let task_success = self.status.as_ref().is_some_and(|s| s.success);
+        self.judge.has_truth().then(|| self.judge.verdict(task_success))
     }
 
     /// Records the target when its phase or a position target changed.
     pub fn on_target(&mut self, t: &Target) {
         self.saw(t.stamp_ns);
+        self.judge.on_target(t);
         let step = TargetStep {
             t_s: secs(t.stamp_ns),
             phase: t.phase,
@@ -437,6 +468,7 @@ impl RunLog {
 
     pub fn on_truth(&mut self, gt: &SimGroundTruth) {
         self.saw(gt.stamp_ns);
+        self.judge.on_truth(gt);
         self.p_tray_true.push(gt.stamp_ns, gt.p_tray);
         self.forces.push(gt.stamp_ns, contact_forces(gt));
         let [p, v] = [gt.p_tray, gt.v_tray];
@@ -510,17 +542,27 @@ impl RunLog {
         let s = self.status.clone().unwrap_or_default();
         let sim_time_s = secs(s.stamp_ns);
         let c3_solves = self.c3_seq.max(self.c3_received);
-        // Targets given so far: all of them (== the phase) once done with success.
-        let given = if s.success { s.phase as usize } else { s.phase as usize + 1 }.min(s.reached_ns.len());
+        let ground_truth = self.ground_truth();
         let estimation = (self.pos_err.n > 0).then(|| EstimationSummary {
             samples: self.pos_err.n,
             position_mm: self.pos_err.stats(self.errors.rows().iter().map(|r| r.1[0] as f64)),
             velocity_mps: self.vel_err.stats(self.errors.rows().iter().map(|r| r.1[1] as f64)),
         });
         RunSummary {
-            success: s.success,
+            success: ground_truth.as_ref().map_or(s.success, |g| g.success),
+            judged_by: if ground_truth.is_some() { "ground truth" } else { "task (no ground truth: hardware)" }.into(),
+            task_success: s.success,
             outcome: format!("{:?}", s.outcome),
-            reached_s: s.reached_ns.iter().take(given).map(|r| r.map(secs)).collect(),
+            reached_s: match self.judge.declared_s() {
+                // No `target` input: the status's own list for this cycle (targets given so far).
+                d if d.is_empty() => {
+                    let given = if s.success { s.phase as usize } else { s.phase as usize + 1 };
+                    s.reached_ns.iter().take(given).map(|r| r.map(secs)).collect()
+                }
+                d => d,
+            },
+            cycles_done: s.cycles_done,
+            ground_truth,
             retries: s.retries,
             sim_time_s,
             wall_time_s: wall_s,
@@ -557,9 +599,14 @@ impl RunSummary {
     pub fn line(&self) -> String {
         let reached: Vec<String> =
             self.reached_s.iter().map(|r| r.map_or("-".to_string(), |t| format!("{t:.2} s"))).collect();
+        let verdict = match (&self.ground_truth, self.success) {
+            (Some(_), true) => "SUCCEEDED by ground truth".to_string(),
+            (Some(g), false) => format!("FAILED by ground truth ({})", g.reasons.join("; ")),
+            (None, true) => "SUCCEEDED (the task's own verdict: no ground truth, hardware)".to_string(),
+            (None, false) => "did not succeed (the task's own verdict: no ground truth, hardware)".to_string(),
+        };
         let mut line = format!(
-            "palmflow: task {} ({}); targets reached at [{}]; sim {:.2} s in {:.2} s wall; C3 {} plans ({:.0} Hz), solve p50 {:.2} ms p99 {:.2} ms, {} failed; franka: {} missed, {} torque-clamped, {} rate-clamped cycles",
-            if self.success { "SUCCEEDED" } else { "did not succeed" },
+            "palmflow: task {verdict}; the task declared {} with targets reached at [{}]; sim {:.2} s in {:.2} s wall; C3 {} plans ({:.0} Hz), solve p50 {:.2} ms p99 {:.2} ms, {} failed; franka: {} missed, {} torque-clamped, {} rate-clamped cycles",
             self.outcome,
             reached.join(", "),
             self.sim_time_s,
@@ -591,6 +638,17 @@ impl RunSummary {
         if let Some(t) = &self.tray_at_end {
             line += &format!("; tray on {} at the end", t.resting_on);
         }
+        if let Some(g) = &self.ground_truth {
+            if let Some(c) = g.completion_s {
+                line += &format!(
+                    "; place completed at {c:.2} s ({:.2} s without the dwells)",
+                    g.completion_without_dwells_s.unwrap_or(c)
+                );
+            }
+            if !g.disagreements.is_empty() {
+                line += &format!("; the truth contradicts the task: {}", g.disagreements.join(", "));
+            }
+        }
         line
     }
 
@@ -600,14 +658,65 @@ impl RunSummary {
         let mut run_rows = vec![
             kv("graph", run.graph.to_string()),
             kv("machine", run.machine.to_string()),
-            kv("outcome", format!("{} ({})", self.outcome, if self.success { "success" } else { "no success" })),
+            kv(
+                "verdict",
+                format!("{} (judged by {})", if self.success { "success" } else { "FAILED" }, self.judged_by),
+            ),
+            kv(
+                "the task's own verdict",
+                format!("{} ({})", self.outcome, if self.task_success { "success" } else { "no success" }),
+            ),
             kv("retries of the drag", self.retries.to_string()),
         ];
         if let Some(e) = run.error {
             run_rows.push(kv("error", e.to_string()));
         }
-        for (k, r) in self.reached_s.iter().enumerate() {
-            run_rows.push(kv(&format!("target {} reached", k + 1), r.map_or("-".into(), |t| format!("{t:.3} s"))));
+        match &self.ground_truth {
+            Some(g) => {
+                for t in &g.targets {
+                    run_rows.push(kv(
+                        &format!("T{} (cycle {})", t.index + 1, t.cycle + 1),
+                        format!(
+                            "declared {}; true distance then {}; truly reached {} (closest {:.1} cm)",
+                            t.declared_s.map_or("never".into(), |d| format!("at {d:.3} s")),
+                            t.true_distance_at_declaration_m.map_or("-".into(), |d| format!("{:.1} cm", 100.0 * d)),
+                            t.truly_reached_s.map_or("never".into(), |d| format!("at {d:.3} s")),
+                            100.0 * t.min_true_distance_m
+                        ),
+                    ));
+                }
+                if let Some(p) = &g.place {
+                    let state = match p.completed_s {
+                        Some(t) => format!("completed at {t:.3} s"),
+                        None => format!("NOT completed: {}", p.failed.join("; ")),
+                    };
+                    run_rows.push(kv(
+                        "place",
+                        format!(
+                            "{state} (at the end: {:.1} cm from the target, {:.3} m/s, supports carry {:.0} %, palm {:.0} %)",
+                            100.0 * p.end_distance_m,
+                            p.end_speed_mps,
+                            100.0 * p.end_supports_share,
+                            100.0 * p.end_palm_share
+                        ),
+                    ));
+                }
+                if let (Some(c), Some(w)) = (g.completion_s, g.completion_without_dwells_s) {
+                    run_rows.push(kv("completion", format!("{c:.3} s ({w:.3} s without the dwells)")));
+                }
+                for r in &g.reasons {
+                    run_rows.push(kv("why it failed", r.clone()));
+                }
+                for d in &g.disagreements {
+                    run_rows.push(kv("the truth contradicts the task", d.clone()));
+                }
+            }
+            None => {
+                for (k, r) in self.reached_s.iter().enumerate() {
+                    run_rows
+                        .push(kv(&format!("target {} declared", k + 1), r.map_or("-".into(), |t| format!("{t:.3} s"))));
+                }
+            }
         }
         run_rows.extend([
             kv("sim time", format!("{:.3} s", self.sim_time_s)),
@@ -776,9 +885,20 @@ impl Operator for ReportOp {
         }
         if let Some(s) = io.read_fresh(&self.status_in) {
             self.log.on_status(s);
-            if s.done && !s.success && !self.failed {
-                self.failed = true;
-                return Err(io.error(format!("the task failed: {:?} at t = {:.3} s", s.outcome, secs(s.stamp_ns))));
+            if s.done && !self.failed {
+                // The run is over: the verdict decides the exit code (by ground truth in
+                // simulation, else the task's own).
+                let (t_s, outcome) = (secs(s.stamp_ns), s.outcome);
+                let failure = match self.log.ground_truth() {
+                    Some(g) if !g.success => Some(format!("by ground truth: {}", g.reasons.join("; "))),
+                    Some(_) => None,
+                    None if !s.success => Some(format!("{outcome:?} (the task's own verdict: no ground truth)")),
+                    None => None,
+                };
+                if let Some(why) = failure {
+                    self.failed = true;
+                    return Err(io.error(format!("the task failed at t = {t_s:.3} s {why}")));
+                }
             }
         }
         Ok(())
@@ -986,9 +1106,19 @@ mod tests {
             },
         ];
         let s = log.summary(4.0, &units);
-        assert!(s.success);
+        assert!(s.task_success, "the task's own verdict");
+        assert!(!s.success, "ground truth: the targets were given after the truth seen");
+        assert_eq!(s.judged_by, "ground truth");
+        let g = s.ground_truth.clone().expect("truth was given");
+        assert_eq!(
+            g.reasons,
+            [
+                "T1 of cycle 1 never truly reached (no ground truth while it was given)",
+                "T2 of cycle 1 never truly reached (no ground truth while it was given)"
+            ]
+        );
         assert_eq!(s.outcome, "Success");
-        assert_eq!(s.reached_s, [Some(0.8)], "a success at phase 1: one target");
+        assert_eq!(s.reached_s, [Some(0.8), None], "two targets given, the first declared");
         assert_eq!((s.sim_time_s, s.wall_time_s), (1.999, 4.0));
         assert!((s.real_time_factor - 1.999 / 4.0).abs() < 1e-12);
         assert_eq!((s.c3_solves, s.c3_failures), (100, 1));
@@ -1020,7 +1150,8 @@ mod tests {
         assert_eq!((series.targets[1].t_s, series.targets[1].phase), (1.2, 1));
         let line = s.line();
         for part in [
-            "task SUCCEEDED",
+            "task FAILED by ground truth (",
+            "the task declared Success with targets reached at [0.80 s, -]",
             "C3 100 plans",
             "loop control: 2000 cycles, 1 deadline misses",
             "tray estimate error p50 2.0 mm",
@@ -1071,7 +1202,9 @@ mod tests {
             (false, "TrayFell", [Some(1.0), None].as_slice())
         );
         assert!(
-            s.line().starts_with("palmflow: task did not succeed (TrayFell); targets reached at [1.00 s, -]"),
+            s.line().starts_with(
+                "palmflow: task did not succeed (the task's own verdict: no ground truth, hardware); the task declared TrayFell with targets reached at [1.00 s, -]"
+            ),
             "{}",
             s.line()
         );
@@ -1080,7 +1213,7 @@ mod tests {
     #[test]
     fn params_are_checked() {
         let mut check = ParamCheck::default();
-        ReportParams { plot_rate_hz: f64::NAN }.validate(&mut check);
+        ReportParams { plot_rate_hz: f64::NAN, ..Default::default() }.validate(&mut check);
         let fields: Vec<&str> = check.issues().iter().map(|i| i.field.as_str()).collect();
         assert_eq!(fields, ["plot_rate_hz"]);
     }
