@@ -47,7 +47,7 @@ impl Default for MocapParams {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimOpParams {
-    /// Scene file, relative to the working directory. Default `models/scenes/tray_supports.yaml`.
+    /// Scene file, relative to the graph file's folder. Default `models/scenes/tray_supports.yaml`.
     pub scene: String,
     /// Render camera images on `image`. Default true.
     pub camera_enabled: bool,
@@ -213,8 +213,8 @@ impl Operator for SimOp {
     fn new(p: SimOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let name = setup.operator_name().to_string();
         let err = |message: String| OperatorError::Setup { operator: name.clone(), message };
-        let mut sim = p.build_sim(&p.scene).map_err(|e| {
-            err(format!("params.scene `{}`: {e} (paths are relative to the working directory)", p.scene))
+        let mut sim = p.build_sim(setup.resolve_path(&p.scene)).map_err(|e| {
+            err(format!("params.scene `{}`: {e} (relative paths are taken from the graph file's folder)", p.scene))
         })?;
         let model = sim.model().ok_or_else(|| err(format!("scene `{}` has no robot", p.scene)))?;
         // Before the first command the arm is held by its gravity torque (a start at rest).

@@ -420,14 +420,16 @@ fn wall(args: &ExperimentArgs, dir: &Path) -> Result<Section, String> {
     let graph = &args.wall_graph;
     let g = graph_yaml(graph)?;
     let sim = operator_of(&g, "sim", graph)?;
+    // The paper's initial quaternion [0.925, 0, 0, 0.38] is 44.67 degrees about z; the -45
+    // degree case mirrors it. The scene's own orientation is replaced.
     let arm = |deg: f64| Arm {
-        name: format!("tray at {deg:+.0} deg"),
+        name: format!("tray at {:+.0} deg", deg.round()),
         graph: graph.clone(),
-        set: vec![format!("{sim}.tray_yaw_deg={deg}")],
+        set: vec![format!("{sim}.tray_orientation_wxyz=[1.0, 0.0, 0.0, 0.0]"), format!("{sim}.tray_yaw_deg={deg}")],
         paper: "succeeds".into(),
     };
     // The wall task starts balanced on the palm: no offset on the supports to vary.
-    run_arms(Name::Wall, vec![arm(45.0), arm(-45.0)], args, dir, false)
+    run_arms(Name::Wall, vec![arm(44.67), arm(-44.67)], args, dir, false)
 }
 
 fn section(name: Name, graph: &Path, args: &ExperimentArgs, dir: &Path) -> Result<Section, String> {

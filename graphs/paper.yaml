@@ -1,0 +1,60 @@
+# The paper's own configuration of the tray retrieval (Yang & Posa, section VII), as faithfully
+# as this stack allows, for side-by-side results with ../graph.yaml (our best configuration):
+#  - C3: Table III exactly (../params/c3_tray.yaml): the exact MIQP projection, tray velocity
+#    zeroed in C3's initial state as the authors' code, EE x limit 0.4, tray velocity weight 5;
+#  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule);
+#  - task: Table I, no palm gate, no retries;
+#  - sensing: AprilTags on camera images at 10 Hz (the paper's TagSLAM motion capture), 50 ms late;
+#  - C3's solve time modelled as 25 ms (the paper: a new plan at 30-60 Hz).
+# Its results are reported whatever they are (README, `palmflow experiment paper`).
+#
+# Run:  cargo run --release -- launch graphs/paper.yaml
+name: tray-retrieval-paper
+clock: lockstep
+loops:
+  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+operators:
+  sim:
+    kind: sim
+    params: { scene: ../models/scenes/tray_supports.yaml, camera: { rate_hz: 10.0 } }
+    inputs: { torque: franka/torque_cmd, task: task/status }
+  pose:
+    kind: pose_estimation
+    params: { latency_ms: 50 }
+    inputs: { image: sim/image }
+  state:
+    kind: state_estimation
+    loop: control
+    params: { urdf: ../models/panda_with_disk.urdf }
+    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+  task:
+    kind: task
+    loop: control
+    inputs: { state: state/lcs_state }
+  c3:
+    kind: c3
+    params: { file: ../params/c3_tray.yaml, latency_ms: 25 }
+    inputs: { state: state/lcs_state, target: task/target }
+  trajectory:
+    kind: trajectory
+    loop: control
+    inputs: { plan: c3/plan, state: state/lcs_state }
+  osc:
+    kind: osc
+    loop: control
+    params: { urdf: ../models/panda_with_disk.urdf }
+    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+  report:
+    kind: report
+    inputs:
+      status: task/status
+      target: task/target
+      c3: c3/diagnostics
+      franka: franka/status
+      truth: sim/ground_truth
+      state: state/lcs_state
+  franka:
+    kind: franka_io
+    loop: control
+    params: { backend: sim }
+    inputs: { joint_state: sim/joint_state, torque: osc/torque }
