@@ -17,8 +17,9 @@ use crate::dynamics::{I_P_EE, I_V_EE, NU, NX};
 use crate::error::C3Error;
 use crate::lcs::{Lcs, LcsFactory, RAYS_PER_CONTACT, check_state};
 use crate::params::C3Params;
+use crate::plant::PlantModel;
 use crate::qp::{QpWeights, StateBound};
-use crate::scene::{EE_MASS, GRAVITY, Scene};
+use crate::scene::{GRAVITY, Scene};
 
 /// A C3 plan. Knot `k` is at `t_s[k] = t0_s + k dt_s`.
 #[derive(Clone, Debug, PartialEq)]
@@ -139,8 +140,15 @@ pub struct C3Controller {
 }
 
 impl C3Controller {
-    /// Validates `params` against `scene` and sizes every buffer.
+    /// [`C3Controller::with_model`] with the paper's EE and tray ([`PlantModel::default`]).
     pub fn new(params: C3Params, scene: Scene) -> Result<C3Controller, C3Error> {
+        C3Controller::with_model(params, scene, &PlantModel::default())
+    }
+
+    /// Validates `params` against `scene` and `model` (EE and object: masses, inertia, contact
+    /// cylinder; e.g. [`PlantModel::from_scene_file`]) and sizes every buffer. Build `scene` with
+    /// the same EE ([`Scene::for_model`]).
+    pub fn with_model(params: C3Params, scene: Scene, model: &PlantModel) -> Result<C3Controller, C3Error> {
         params.validate()?;
         if params.scene != scene.kind {
             return Err(C3Error::Param {
@@ -149,12 +157,12 @@ impl C3Controller {
                 value: format!("{:?}", params.scene),
             });
         }
-        let factory = LcsFactory::new(&scene, &params.mu, params.dt)?;
+        let factory = LcsFactory::with_model(model, &scene, &params.mu, params.dt)?;
         let m = factory.m();
         let lcs = factory.empty_lcs();
         let mut solver = C3Solver::new(admm_options(&params, m), NX, m, NU);
         // The input-change penalty starts from holding the EE against gravity.
-        solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -EE_MASS * GRAVITY[2]]));
+        solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -model.ee.mass * GRAVITY[2]]));
         let nh = params.N;
         Ok(C3Controller {
             factory,
@@ -168,6 +176,11 @@ impl C3Controller {
             have_plan: false,
             params,
         })
+    }
+
+    /// The EE and object model of the LCS.
+    pub fn model(&self) -> &PlantModel {
+        self.factory.model()
     }
 
     /// Parameters.
@@ -193,7 +206,8 @@ impl C3Controller {
     /// Forgets warm starts, the previous plan and the solve-time filter.
     pub fn reset(&mut self) {
         self.solver.reset_warm_start();
-        self.solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -EE_MASS * GRAVITY[2]]));
+        let m_ee = self.factory.model().ee.mass;
+        self.solver.set_u_bar(&DVector::from_column_slice(&[0.0, 0.0, -m_ee * GRAVITY[2]]));
         self.tau_bar = None;
         self.have_plan = false;
     }
@@ -220,7 +234,7 @@ impl C3Controller {
         self.tau_bar = Some(tau);
         self.x_meas.copy_from_slice(x);
         self.x_des.copy_from_slice(x_des);
-        self.factory.build(x, &mut self.lcs)?;
+        self.factory.build(self.x_meas.as_slice(), &mut self.lcs)?;
         self.x0.copy_from(&self.x_meas);
         let lat = &self.params.latency;
         let v_meas = (x[I_V_EE].powi(2) + x[I_V_EE + 1].powi(2) + x[I_V_EE + 2].powi(2)).sqrt();

@@ -1,19 +1,31 @@
 //! The simple model of the LCS (paper IV-A): the EE as a point mass in 3-D translation driven by
 //! a world-frame force `u` (the arm's force on the EE, gravity on), the tray as a free rigid body
-//! (uniform cylinder, COM at the frame origin).
+//! whose COM may be off its frame origin ([`PlantModel`]: EE mass, object mass, COM offset `c`
+//! and inertia `I_c` about the COM, tray frame).
 //!
 //! State (paper appendix X-A), `x: 19`:
 //! `[p_w_ee(3), q_w_tray(4: w x y z), p_w_tray(3), v_w_ee(3), w_w_tray(3), v_w_tray(3)]`,
-//! i.e. `q = x[0..10]` (nq = 10) and `v = x[10..19]` (nv = 9), all in world; `u: 3`.
+//! i.e. `q = x[0..10]` (nq = 10) and `v = x[10..19]` (nv = 9), all in world; `u: 3`. `p_w_tray`
+//! and `v_w_tray` are the tray FRAME origin's position and velocity (what pose estimation
+//! measures), not the COM's.
 //!
-//! Continuous dynamics `v_dot = f(q, v, u)` with `M = blkdiag(m_ee I, I_w(q), m_tray I)`:
-//! `v_dot_ee = u / m_ee + g`, `w_dot = -I_w^-1 (w x I_w w)`, `v_dot_tray = g`, and
-//! `q_dot = N(q) v` (quaternion rows: `q_dot = 1/2 [0; w] (x) q`).
+//! With `r = R(q) c` (COM from the frame origin, world) and `I_w = R I_c R^T`, the mass matrix on
+//! `[v_ee, w, v_tray]` is
+//! `M = [[m_ee I, 0, 0], [0, I_w - m [r]x^2, m [r]x], [0, -m [r]x, m I]]` and its inverse
+//! ([`inverse_mass`], Schur complement on the `m I` block)
+//! `M^-1 = [[I/m_ee, 0, 0], [0, I_w^-1, -I_w^-1 [r]x], [0, [r]x I_w^-1, I/m - [r]x I_w^-1 [r]x]]`.
+//! Continuous dynamics without contact forces, `v_dot = f(q, v, u)` (Newton-Euler about the COM:
+//! the COM falls with `g`, no torque about it):
+//! `v_dot_ee = u / m_ee + g`, `w_dot = -I_w^-1 (w x I_w w)`,
+//! `v_dot_tray = g + r x w_dot - w x (w x r)`; and `q_dot = N(q) v` (quaternion rows:
+//! `q_dot = 1/2 [0; w] (x) q`). With `c = 0` (the paper's uniform tray) this is the old
+//! block-diagonal model exactly: `v_dot_tray = g`, `M^-1 = blkdiag(I/m_ee, I_w^-1, I/m)`.
 //! Discrete step (semi-implicit Euler): `v+ = v + dt f(q, v, u)`, `q+ = q + dt N(q) v+`.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use crate::scene::{EE_MASS, GRAVITY, TRAY_MASS, tray_inertia_diag};
+use crate::plant::PlantModel;
+use crate::scene::GRAVITY;
 
 /// State dimension.
 pub const NX: usize = 19;
@@ -67,61 +79,76 @@ fn rotation_derivative(q: &[f64], i: usize) -> Matrix3<f64> {
     }
 }
 
-/// World inertia of the tray `I_w = R I_b R^T` (for a unit quaternion).
-pub fn tray_inertia_world(q: &[f64]) -> Matrix3<f64> {
+/// World inertia of the object about its COM, `I_w = R I_c R^T` (for a unit quaternion `q`).
+pub fn tray_inertia_world(model: &PlantModel, q: &[f64]) -> Matrix3<f64> {
     let r = rotation_homogeneous(q);
-    let ib = tray_inertia_diag();
-    r * Matrix3::from_diagonal(&Vector3::new(ib[0], ib[1], ib[2])) * r.transpose()
+    r * model.object.inertia_com * r.transpose()
+}
+
+/// COM of the object from the tray frame origin, world: `r = R(q) c`.
+pub fn com_offset_world(model: &PlantModel, q: &[f64]) -> Vector3<f64> {
+    rotation_homogeneous(q) * model.object.p_tray_com
 }
 
 /// Continuous accelerations `f(q, v, u)` (9) of the state `x` (19) and input `u` (3).
-pub fn accel(x: &[f64], u: &[f64]) -> SVector<f64, NV> {
+pub fn accel(model: &PlantModel, x: &[f64], u: &[f64]) -> SVector<f64, NV> {
     debug_assert!(x.len() == NX && u.len() == NU);
     let g = Vector3::new(GRAVITY[0], GRAVITY[1], GRAVITY[2]);
     let q = &x[I_Q_TRAY..I_Q_TRAY + 4];
     let w = Vector3::new(x[I_W_TRAY], x[I_W_TRAY + 1], x[I_W_TRAY + 2]);
-    let iw = tray_inertia_world(q);
+    let iw = tray_inertia_world(model, q);
     let iw_inv = iw.try_inverse().unwrap_or_else(Matrix3::zeros);
     let w_dot = -(iw_inv * w.cross(&(iw * w)));
+    let r = com_offset_world(model, q);
+    let a_tray = g + r.cross(&w_dot) - w.cross(&w.cross(&r));
     let mut f = SVector::<f64, NV>::zeros();
     for i in 0..3 {
-        f[i] = u[i] / EE_MASS + g[i];
+        f[i] = u[i] / model.ee.mass + g[i];
         f[3 + i] = w_dot[i];
-        f[6 + i] = g[i];
+        f[6 + i] = a_tray[i];
     }
     f
 }
 
 /// Jacobian of [`accel`] w.r.t. `[q (10), v (9), u (3)]`, analytic.
-pub fn accel_jacobian(x: &[f64], out: &mut AccelJacobian) {
+pub fn accel_jacobian(model: &PlantModel, x: &[f64], out: &mut AccelJacobian) {
     out.fill(0.0);
     let q = &x[I_Q_TRAY..I_Q_TRAY + 4];
     let w = Vector3::new(x[I_W_TRAY], x[I_W_TRAY + 1], x[I_W_TRAY + 2]);
     let r = rotation_homogeneous(q);
-    let ib = tray_inertia_diag();
-    let ibm = Matrix3::from_diagonal(&Vector3::new(ib[0], ib[1], ib[2]));
+    let ibm = model.object.inertia_com;
+    let c = model.object.p_tray_com;
     let iw = r * ibm * r.transpose();
     let iw_inv = iw.try_inverse().unwrap_or_else(Matrix3::zeros);
     let iww = iw * w;
     let f_w = -(iw_inv * w.cross(&iww));
+    let rc = r * c;
     // u columns: d v_dot_ee / d u = I / m_ee.
     for i in 0..3 {
-        out[(i, NQ + NV + i)] = 1.0 / EE_MASS;
+        out[(i, NQ + NV + i)] = 1.0 / model.ee.mass;
     }
     // w columns: d/dw [-(I_w^-1 (w x I_w w))] = -I_w^-1 ([w]x I_w - [I_w w]x).
     let jw = -(iw_inv * (skew(&w) * iw - skew(&iww)));
-    // quaternion columns: I_w f + w x I_w w = 0 => dI f + I df + w x dI w = 0.
+    // v_dot_tray = g + r x w_dot - w x (w x r), with w x (w x r) = w (w.r) - r (w.w):
+    // d/dw = [r]x jw - ((w.r) I + w r^T - 2 r w^T).
+    let jw_tray = skew(&rc) * jw - (Matrix3::identity() * w.dot(&rc) + w * rc.transpose() - rc * w.transpose() * 2.0);
+    // quaternion columns: I_w f + w x I_w w = 0 => dI f + I df + w x dI w = 0; and with
+    // dr = dR c: d v_dot_tray = dr x w_dot + r x df - w x (w x dr).
     for k in 0..4 {
         let dr = rotation_derivative(q, k);
         let di = dr * ibm * r.transpose() + r * ibm * dr.transpose();
         let df = -(iw_inv * (di * f_w + w.cross(&(di * w))));
+        let drc = dr * c;
+        let dt_tray = drc.cross(&f_w) + rc.cross(&df) - w.cross(&w.cross(&drc));
         for i in 0..3 {
             out[(3 + i, I_Q_TRAY + k)] = df[i];
+            out[(6 + i, I_Q_TRAY + k)] = dt_tray[i];
         }
     }
     for i in 0..3 {
         for j in 0..3 {
             out[(3 + i, NQ + 3 + j)] = jw[(i, j)];
+            out[(6 + i, NQ + 3 + j)] = jw_tray[(i, j)];
         }
     }
 }
@@ -160,8 +187,8 @@ pub fn qdot_to_velocity(x: &[f64]) -> SMatrix<f64, NV, NQ> {
 
 /// The discrete simple-model step without contact forces (semi-implicit Euler, `N` at the
 /// current `q`): returns `x+`.
-pub fn discrete_step(x: &[f64], u: &[f64], dt: f64) -> StateVec {
-    let f = accel(x, u);
+pub fn discrete_step(model: &PlantModel, x: &[f64], u: &[f64], dt: f64) -> StateVec {
+    let f = accel(model, x, u);
     let n = velocity_to_qdot(x);
     let mut v_next = SVector::<f64, NV>::zeros();
     for i in 0..NV {
@@ -183,6 +210,7 @@ pub fn discrete_step(x: &[f64], u: &[f64], dt: f64) -> StateVec {
 /// The quaternion rows include `d(N(q) v+)/dq = 1/2 dt Omega(w+)`, which the authors' code
 /// drops (they freeze N at q*); both agree at w+ = 0.
 pub fn discrete_linearisation(
+    model: &PlantModel,
     x: &[f64],
     dt: f64,
     a: &mut SMatrix<f64, NX, NX>,
@@ -190,9 +218,9 @@ pub fn discrete_linearisation(
     d: &mut StateVec,
     jf: &mut AccelJacobian,
 ) {
-    accel_jacobian(x, jf);
+    accel_jacobian(model, x, jf);
     let zero_u = [0.0; NU];
-    let f = accel(x, &zero_u);
+    let f = accel(model, x, &zero_u);
     let n = velocity_to_qdot(x);
     // v rows.
     let mut av = SMatrix::<f64, NV, NX>::zeros();
@@ -247,22 +275,29 @@ pub fn discrete_linearisation(
             b[(NQ + i, j)] = bv[(i, j)];
         }
     }
-    let x_next = discrete_step(x, &zero_u, dt);
+    let x_next = discrete_step(model, x, &zero_u, dt);
     let xs = StateVec::from_column_slice(x);
     *d = x_next - *a * xs;
 }
 
-/// Inverse mass matrix `M^-1` (9 x 9, block diagonal) at `x`.
-pub fn inverse_mass(x: &[f64]) -> SMatrix<f64, NV, NV> {
-    let iw = tray_inertia_world(&x[I_Q_TRAY..I_Q_TRAY + 4]);
+/// Inverse mass matrix `M^-1` (9 x 9; see the module doc) at `x`.
+pub fn inverse_mass(model: &PlantModel, x: &[f64]) -> SMatrix<f64, NV, NV> {
+    let q = &x[I_Q_TRAY..I_Q_TRAY + 4];
+    let iw = tray_inertia_world(model, q);
     let iw_inv = iw.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let sr = skew(&com_offset_world(model, q));
+    let wv = -(iw_inv * sr);
+    let vv = -(sr * iw_inv * sr);
     let mut m = SMatrix::<f64, NV, NV>::zeros();
     for i in 0..3 {
-        m[(i, i)] = 1.0 / EE_MASS;
-        m[(6 + i, 6 + i)] = 1.0 / TRAY_MASS;
+        m[(i, i)] = 1.0 / model.ee.mass;
         for j in 0..3 {
             m[(3 + i, 3 + j)] = iw_inv[(i, j)];
+            m[(3 + i, 6 + j)] = wv[(i, j)];
+            m[(6 + i, 3 + j)] = wv[(j, i)];
+            m[(6 + i, 6 + j)] = vv[(i, j)];
         }
+        m[(6 + i, 6 + i)] += 1.0 / model.object.mass;
     }
     m
 }

@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-/// Bad input: states, targets, parameters, LCS shapes.
+/// Bad input: states, targets, parameters, scene files and models, LCS shapes.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum C3Error {
     #[error("{what}: expected length {expected}, found {found}; pass a vector of the documented layout")]
@@ -19,6 +19,10 @@ pub enum C3Error {
     Param { field: String, rule: String, value: String },
     #[error("parameter file: {0}")]
     Parse(String),
+    #[error("scene file `{file}`, field `{field}`: {message}")]
+    SceneFile { file: String, field: String, message: String },
+    #[error("{what}: `{field}` {rule}, found {value}; fix the URDF or the scene file it comes from")]
+    Model { what: String, field: String, rule: String, value: String },
     #[error("contact `{contact}`: no distance reported by the geometry query")]
     Geometry { contact: &'static str },
 }

@@ -1,16 +1,18 @@
 //! Signed distances, witness points and normals of the contact pairs, from parry3d-f64.
 //!
 //! This is the only module that touches parry's glam types: inputs and outputs are nalgebra.
-//! Every pair is (A, tray); the tray is a cylinder of radius [`TRAY_RADIUS`] and height
-//! [`TRAY_HEIGHT`] centred on its frame origin with its axis along the tray frame's z
-//! (parry's cylinders are along local y, hence the fixed rotation below).
+//! Every pair is (A, tray); the tray is the contact cylinder of its [`ObjectModel`] (radius
+//! `radius`, axis along the tray frame's z, from `z = -bottom_depth` to `height - bottom_depth`;
+//! for the paper's tray centred on the frame origin). Parry's cylinders are along local y, hence
+//! the fixed rotation below.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Cylinder, HalfSpace};
 
-use crate::scene::{ContactBody, ContactShape, ContactSpec, TRAY_HEIGHT, TRAY_RADIUS};
+use crate::object::ObjectModel;
+use crate::scene::{ContactBody, ContactShape, ContactSpec};
 
 /// Distances beyond this are still reported (parry's `prediction`), m.
 const PREDICTION: f64 = 1.0e3;
@@ -39,19 +41,28 @@ fn nv(x: Vector) -> Vector3<f64> {
 #[derive(Clone, Debug)]
 pub struct TrayGeometry {
     cylinder: Cylinder,
+    /// Cylinder centre from the tray frame origin, tray frame, m.
+    p_tray_center: Vector3<f64>,
     y_to_z: Rotation,
 }
 
 impl Default for TrayGeometry {
+    /// The paper's tray ([`ObjectModel::paper_tray`]).
     fn default() -> Self {
-        TrayGeometry {
-            cylinder: Cylinder::new(0.5 * TRAY_HEIGHT, TRAY_RADIUS),
-            y_to_z: Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2),
-        }
+        TrayGeometry::new(&ObjectModel::paper_tray())
     }
 }
 
 impl TrayGeometry {
+    /// The contact cylinder of `object`.
+    pub fn new(object: &ObjectModel) -> TrayGeometry {
+        TrayGeometry {
+            cylinder: Cylinder::new(0.5 * object.height, object.radius),
+            p_tray_center: Vector3::new(0.0, 0.0, object.cylinder_center_z()),
+            y_to_z: Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2),
+        }
+    }
+
     /// Contact geometry of `spec` with the tray at (`q_w_tray` unit quaternion, `p_w_tray`) and the
     /// EE origin at `p_w_ee`. Returns `None` only if parry reports no contact within 1 km.
     pub fn contact(
@@ -63,7 +74,7 @@ impl TrayGeometry {
     ) -> Option<ContactPoint> {
         let q = q_w_tray.quaternion();
         let rot = Rotation::from_xyzw(q.i, q.j, q.k, q.w) * self.y_to_z;
-        let pose_tray = Pose::from_parts(v(p_w_tray), rot);
+        let pose_tray = Pose::from_parts(v(&(p_w_tray + q_w_tray * self.p_tray_center)), rot);
         let c = match spec.shape {
             ContactShape::Sphere { center, radius } => {
                 let p_w_center = match spec.body {

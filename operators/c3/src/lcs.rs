@@ -22,6 +22,7 @@ use crate::dynamics::{
 };
 use crate::error::C3Error;
 use crate::geometry::{ContactPoint, TrayGeometry};
+use crate::plant::PlantModel;
 use crate::scene::{ContactBody, Scene};
 
 /// Friction-pyramid rays per contact.
@@ -175,9 +176,11 @@ pub fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (t1, n.cross(&t1))
 }
 
-/// Builds the tray LCS for a scene; owns all buffers (no allocation in [`LcsFactory::build`]).
+/// Builds the tray LCS for a scene and a [`PlantModel`]; owns all buffers (no allocation in
+/// [`LcsFactory::build`]).
 #[derive(Clone, Debug)]
 pub struct LcsFactory {
+    model: PlantModel,
     scene: Scene,
     mu: Vec<f64>,
     dt: f64,
@@ -189,8 +192,15 @@ pub struct LcsFactory {
 }
 
 impl LcsFactory {
-    /// `mu`: one friction coefficient per contact of `scene`; `dt` the LCS step, s.
+    /// [`LcsFactory::with_model`] with the paper's EE and tray ([`PlantModel::default`]).
     pub fn new(scene: &Scene, mu: &[f64], dt: f64) -> Result<LcsFactory, C3Error> {
+        LcsFactory::with_model(&PlantModel::default(), scene, mu, dt)
+    }
+
+    /// `model`: EE and object (mass properties, contact cylinder); `mu`: one friction
+    /// coefficient per contact of `scene`; `dt` the LCS step, s.
+    pub fn with_model(model: &PlantModel, scene: &Scene, mu: &[f64], dt: f64) -> Result<LcsFactory, C3Error> {
+        model.validate()?;
         if mu.len() != scene.num_contacts() {
             return Err(C3Error::Dimension {
                 what: "mu (one per contact)",
@@ -206,15 +216,21 @@ impl LcsFactory {
             t2: Vector3::y(),
         };
         Ok(LcsFactory {
+            model: *model,
             scene: scene.clone(),
             mu: mu.to_vec(),
             dt,
-            geometry: TrayGeometry::default(),
+            geometry: TrayGeometry::new(&model.object),
             contacts: vec![empty; scene.num_contacts()],
             jc: DMatrix::zeros(m, NV),
             dv: DMatrix::zeros(NV, m),
             jf: AccelJacobian::zeros(),
         })
+    }
+
+    /// The EE and object model.
+    pub fn model(&self) -> &PlantModel {
+        &self.model
     }
 
     /// Number of forces m.
@@ -274,10 +290,10 @@ impl LcsFactory {
         let mut a = SMatrix::<f64, NX, NX>::zeros();
         let mut b = SMatrix::<f64, NX, NU>::zeros();
         let mut d = SVector::<f64, NX>::zeros();
-        discrete_linearisation(x, dt, &mut a, &mut b, &mut d, &mut self.jf);
+        discrete_linearisation(&self.model, x, dt, &mut a, &mut b, &mut d, &mut self.jf);
         let n_map = velocity_to_qdot(x);
         let n_pinv = qdot_to_velocity(x);
-        let minv = inverse_mass(x);
+        let minv = inverse_mass(&self.model, x);
         let mut qs = SVector::<f64, NQ>::zeros();
         for i in 0..NQ {
             qs[i] = x[i];

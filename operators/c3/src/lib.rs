@@ -3,7 +3,10 @@
 //!
 //! The plant is the discrete linear complementarity system ([`Lcs`], built by [`LcsFactory`] at
 //! the measured state `x*` of the simple model: EE point mass driven by the force `u`, free tray,
-//! static supports or wall; Anitescu model, 4-ray friction pyramids, parry3d distances):
+//! static supports or wall; Anitescu model, 4-ray friction pyramids, parry3d distances). The
+//! bodies' masses, inertia and contact sizes are a [`PlantModel`] ([`EeModel`] + [`ObjectModel`]:
+//! tray and modelled payloads, COM possibly off the tray frame origin), read from a simulator
+//! scene file and its URDFs ([`scene_file`]) or the paper's values (`Default`):
 //!
 //! ```text
 //! x_{k+1} = A x_k + B u_k + D lambda_k + d,   0 <= lambda_k  _|_  E x_k + F lambda_k + H u_k + c >= 0
@@ -37,18 +40,24 @@ pub mod error;
 pub mod geometry;
 pub mod lcs;
 pub mod linalg;
+pub mod object;
 #[cfg(feature = "operator")]
 pub mod operator;
 pub mod params;
+pub mod plant;
 pub mod projection;
 pub mod qp;
 pub mod riccati;
 pub mod scene;
+pub mod scene_file;
 pub mod target;
 
 pub use admm::SolveStatus;
 pub use controller::{C3Controller, Plan};
 pub use error::C3Error;
 pub use lcs::{Lcs, LcsFactory};
+pub use object::{ObjectModel, Payload};
 pub use params::C3Params;
+pub use plant::{EeModel, PlantModel};
 pub use scene::{Scene, SceneKind};
+pub use scene_file::TrayInertia;

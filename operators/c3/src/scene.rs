@@ -1,33 +1,21 @@
-//! The simple model's constants and the contact scenes (tray on two supports, tray against a wall).
+//! The contact scenes of the LCS (tray on two supports, tray against a wall) and the constants of
+//! the static environment.
 //!
-//! Sources (one place for every number the LCS uses):
-//! - masses and sizes: paper Table II and `notes/model_api.md` (EE disk 0.37 kg, radius 0.0725 m,
-//!   thickness 0.01 m, palm surface at z = +0.005 m in the `ee_disk` frame; tray 1 kg, radius 0.228 m,
-//!   height 0.022 m, frame origin at the centre of its bounding cylinder);
-//! - the tray of the LCS is a uniform solid cylinder (paper VI-A: "We model the tray as a cylinder
-//!   with uniform density"), so its COM is the frame origin (the sim's tray has its true COM);
-//! - EE contact spheres (r = 1 mm, on the rim, 120 degrees apart, centres 4 mm above the disk
-//!   centre so their tops are the palm surface) and support points (x in {0.6, 0.7}, y = +-0.15):
-//!   `c3-dairlib-notes.md` section 2.7; the support spheres' height is chosen so that their tops
-//!   are the support tops of `model_api.md` (z = 0.474), where the tray of Table I rests at
-//!   z = 0.485 (the authors' LCS had a 2 mm gap there).
+//! The bodies' masses and sizes are not here: they are the [`PlantModel`]
+//! ([`crate::plant`], [`crate::object`]), read from a scene file's URDFs or the paper's values.
+//! Sources of the numbers here:
+//! - EE contact spheres (r = 1 mm, on the EE disk's rim, 120 degrees apart, centres 1 mm below
+//!   the palm so their tops are the palm surface) and support points (x in {0.6, 0.7},
+//!   y = +-0.15): `c3-dairlib-notes.md` section 2.7; the support spheres' height is chosen so that
+//!   their tops are the support tops of `model_api.md` (z = 0.474), where the tray of Table I
+//!   rests at z = 0.485 (the authors' LCS had a 2 mm gap there).
 
 use nalgebra::Vector3;
 
+use crate::plant::{EeModel, PlantModel};
+
 /// Gravity in world, m/s^2 (`model_api.md`).
 pub const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
-/// EE (disk) mass, kg.
-pub const EE_MASS: f64 = 0.37;
-/// EE disk radius, m.
-pub const EE_RADIUS: f64 = 0.0725;
-/// Height of the palm surface above the EE origin (disk centre), m.
-pub const EE_PALM_OFFSET: f64 = 0.005;
-/// Tray mass, kg.
-pub const TRAY_MASS: f64 = 1.0;
-/// Tray radius, m.
-pub const TRAY_RADIUS: f64 = 0.228;
-/// Tray total height (bounding cylinder), m; the frame origin is at half this height.
-pub const TRAY_HEIGHT: f64 = 0.022;
 /// Radius of every contact sphere (EE rim points, support points), m.
 pub const CONTACT_SPHERE_RADIUS: f64 = 0.001;
 /// Height of the support tops, m (`model_api.md`: supports.urdf).
@@ -35,15 +23,6 @@ pub const SUPPORT_TOP_Z: f64 = 0.474;
 /// The wall face of the rotation task is the plane y = this, m (normal -y, towards the tray).
 /// `models/wall.urdf`: a 0.02 m thick box centred at y = 0.31, so its face is at y = 0.30.
 pub const WALL_FACE_Y_DEFAULT: f64 = 0.30;
-
-/// Principal inertia of the uniform cylinder tray about its COM (= frame origin), kg m^2,
-/// `[Ixx, Iyy, Izz]` in the tray frame (z = plate normal).
-pub fn tray_inertia_diag() -> [f64; 3] {
-    let r2 = TRAY_RADIUS * TRAY_RADIUS;
-    let h2 = TRAY_HEIGHT * TRAY_HEIGHT;
-    let ixx = TRAY_MASS * (3.0 * r2 + h2) / 12.0;
-    [ixx, ixx, 0.5 * TRAY_MASS * r2]
-}
 
 /// Which body the first geometry of a contact pair belongs to (the second is always the tray).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,9 +68,9 @@ pub struct Scene {
     pub contacts: Vec<ContactSpec>,
 }
 
-fn ee_spheres() -> [ContactSpec; 3] {
-    let z = EE_PALM_OFFSET - CONTACT_SPHERE_RADIUS;
-    let r = EE_RADIUS;
+fn ee_spheres(ee: &EeModel) -> [ContactSpec; 3] {
+    let z = ee.palm_offset - CONTACT_SPHERE_RADIUS;
+    let r = ee.radius;
     let (c, s) = (0.5 * r, r * (3.0f64).sqrt() / 2.0);
     let sphere = |x: f64, y: f64, name| ContactSpec {
         body: ContactBody::EndEffector,
@@ -102,10 +81,15 @@ fn ee_spheres() -> [ContactSpec; 3] {
 }
 
 impl Scene {
-    /// Tray retrieval: 7 contacts in the order EE rim 0..2, support points
-    /// (0.6, 0.15), (0.7, 0.15), (0.6, -0.15), (0.7, -0.15) (the authors' order: support +y first).
+    /// Tray retrieval with the paper's EE disk ([`EeModel::paper_disk`]).
     pub fn tray_supports() -> Scene {
-        let mut contacts = ee_spheres().to_vec();
+        Scene::tray_supports_for(&EeModel::paper_disk())
+    }
+
+    /// Tray retrieval: 7 contacts in the order EE rim 0..2 (on the rim of `ee`), support points
+    /// (0.6, 0.15), (0.7, 0.15), (0.6, -0.15), (0.7, -0.15) (the authors' order: support +y first).
+    pub fn tray_supports_for(ee: &EeModel) -> Scene {
+        let mut contacts = ee_spheres(ee).to_vec();
         let z = SUPPORT_TOP_Z - CONTACT_SPHERE_RADIUS;
         let names = ["support_py_x060", "support_py_x070", "support_ny_x060", "support_ny_x070"];
         for (i, (y, x)) in [(0.15, 0.6), (0.15, 0.7), (-0.15, 0.6), (-0.15, 0.7)].iter().enumerate() {
@@ -118,9 +102,14 @@ impl Scene {
         Scene { kind: SceneKind::Supports, contacts }
     }
 
-    /// Rotation task: 3 EE contacts + the wall y = `wall_face_y` (normal -y).
+    /// Rotation task with the paper's EE disk: 3 EE contacts + the wall y = `wall_face_y`.
     pub fn tray_wall(wall_face_y: f64) -> Scene {
-        let mut contacts = ee_spheres().to_vec();
+        Scene::tray_wall_for(&EeModel::paper_disk(), wall_face_y)
+    }
+
+    /// Rotation task: 3 EE contacts (on the rim of `ee`) + the wall y = `wall_face_y` (normal -y).
+    pub fn tray_wall_for(ee: &EeModel, wall_face_y: f64) -> Scene {
+        let mut contacts = ee_spheres(ee).to_vec();
         contacts.push(ContactSpec {
             body: ContactBody::World,
             shape: ContactShape::HalfSpace {
@@ -132,11 +121,17 @@ impl Scene {
         Scene { kind: SceneKind::Wall, contacts }
     }
 
-    /// The scene of a kind with its default geometry.
+    /// The scene of a kind with its default geometry and the paper's EE disk.
     pub fn from_kind(kind: SceneKind) -> Scene {
+        Scene::for_model(kind, &PlantModel::default())
+    }
+
+    /// The scene of a kind with its default static geometry and the EE of `model` (the EE
+    /// contact spheres sit on its disk's rim, their tops at its palm).
+    pub fn for_model(kind: SceneKind, model: &PlantModel) -> Scene {
         match kind {
-            SceneKind::Supports => Scene::tray_supports(),
-            SceneKind::Wall => Scene::tray_wall(WALL_FACE_Y_DEFAULT),
+            SceneKind::Supports => Scene::tray_supports_for(&model.ee),
+            SceneKind::Wall => Scene::tray_wall_for(&model.ee, WALL_FACE_Y_DEFAULT),
         }
     }
 

@@ -5,11 +5,22 @@
 mod common;
 
 use nalgebra::DVector;
+use palmflow_c3::PlantModel;
 use palmflow_c3::dynamics::{self, NX};
 use palmflow_c3::lcs::{LcsFactory, RAYS_PER_CONTACT};
-use palmflow_c3::scene::{EE_MASS, Scene, TRAY_MASS, tray_inertia_diag};
+use palmflow_c3::scene::Scene;
 
 const DT: f64 = 0.075;
+// The paper's bodies (Table II), written out: EE 0.37 kg; tray a uniform 1 kg cylinder of radius
+// 0.228 m and height 0.022 m.
+const EE_MASS: f64 = 0.37;
+const TRAY_MASS: f64 = 1.0;
+
+fn tray_inertia_diag() -> [f64; 3] {
+    let (r, h) = (0.228f64, 0.022f64);
+    let ixx = TRAY_MASS * (3.0 * r * r + h * h) / 12.0;
+    [ixx, ixx, 0.5 * TRAY_MASS * r * r]
+}
 const MU: [f64; 7] = [0.6, 0.6, 0.6, 0.1, 0.1, 0.1, 0.1];
 
 fn resting_state() -> Vec<f64> {
@@ -35,6 +46,7 @@ fn moving_state() -> Vec<f64> {
 
 #[test]
 fn a_b_d_match_finite_differences_of_the_discrete_step() {
+    let model = PlantModel::default();
     for x in [resting_state(), moving_state()] {
         let scene = Scene::tray_supports();
         let mut fac = LcsFactory::new(&scene, &MU, DT).unwrap();
@@ -48,7 +60,8 @@ fn a_b_d_match_finite_differences_of_the_discrete_step() {
             let mut xm = x.clone();
             xp[j] += h;
             xm[j] -= h;
-            let col = (dynamics::discrete_step(&xp, &u0, DT) - dynamics::discrete_step(&xm, &u0, DT)) / (2.0 * h);
+            let col = (dynamics::discrete_step(&model, &xp, &u0, DT) - dynamics::discrete_step(&model, &xm, &u0, DT))
+                / (2.0 * h);
             for i in 0..NX {
                 max_err = max_err.max((col[i] - lcs.a[(i, j)]).abs());
             }
@@ -60,7 +73,8 @@ fn a_b_d_match_finite_differences_of_the_discrete_step() {
             let mut um = u0;
             up[j] += 1e-3;
             um[j] -= 1e-3;
-            let col = (dynamics::discrete_step(&x, &up, DT) - dynamics::discrete_step(&x, &um, DT)) / 2e-3;
+            let col =
+                (dynamics::discrete_step(&model, &x, &up, DT) - dynamics::discrete_step(&model, &x, &um, DT)) / 2e-3;
             for i in 0..NX {
                 max_b = max_b.max((col[i] - lcs.b[(i, j)]).abs());
             }
@@ -68,7 +82,7 @@ fn a_b_d_match_finite_differences_of_the_discrete_step() {
         assert!(max_b < 1e-9, "B vs finite differences: {max_b}");
         // Affine term: the first-order model reproduces the step near x* to second order.
         let xs = DVector::from_column_slice(&x);
-        let step0 = dynamics::discrete_step(&x, &u0, DT);
+        let step0 = dynamics::discrete_step(&model, &x, &u0, DT);
         let lin0 = &lcs.a * &xs + &lcs.d_aff;
         for i in 0..NX {
             assert!((lin0[i] - step0[i]).abs() < 1e-12, "d: row {i}");
@@ -79,7 +93,7 @@ fn a_b_d_match_finite_differences_of_the_discrete_step() {
         }
         let x1: Vec<f64> = (&xs + &dx).iter().copied().collect();
         let u1 = [0.4, -0.2, 3.0];
-        let step1 = dynamics::discrete_step(&x1, &u1, DT);
+        let step1 = dynamics::discrete_step(&model, &x1, &u1, DT);
         let lin1 = &lcs.a * (&xs + &dx) + &lcs.b * DVector::from_column_slice(&u1) + &lcs.d_aff;
         let err = (0..NX).map(|i| (lin1[i] - step1[i]).abs()).fold(0.0, f64::max);
         assert!(err < 1e-6, "linear model error near x*: {err}");

@@ -4,9 +4,15 @@
 #![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::{C3Params, ProjectionKind};
-use palmflow_c3::scene::{EE_MASS, EE_PALM_OFFSET, TRAY_HEIGHT, TRAY_MASS};
 use palmflow_c3::target::tray_target;
 use palmflow_c3::{C3Controller, C3Error, Scene};
+
+// The paper's bodies (Table II), written out: EE 0.37 kg, palm 5 mm above the disk centre; tray
+// 1 kg, 0.022 m tall with its frame origin at mid-height.
+const EE_MASS: f64 = 0.37;
+const EE_PALM_OFFSET: f64 = 0.005;
+const TRAY_MASS: f64 = 1.0;
+const TRAY_HEIGHT: f64 = 0.022;
 
 fn params(projection: ProjectionKind) -> C3Params {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/c3_tray.yaml");
