@@ -4,8 +4,10 @@
 //! 1. check `x` (19, finite, unit quaternion) and `x_des` (19);
 //! 2. filter the solve time: `tau_bar <- (1 - alpha) tau + alpha tau_bar` (`tau` = the caller's
 //!    measured or modelled solve time, s; no wall clock here);
-//! 3. build the LCS at the measured `x`;
-//! 4. `x0 = x`, except (if enabled, the EE moves faster than `min_ee_speed` and a previous plan
+//! 3. build the LCS at the measured `x` (with the tray's angular and linear velocity set to 0 if
+//!    `zero_object_velocity`: the authors' code never estimated them and published zeros, so both
+//!    their LCS and their `x0` had them zero);
+//! 4. `x0 = x` (same zeroing), except (if enabled, the EE moves faster than `min_ee_speed` and a previous plan
 //!    exists) the EE part is the previous plan interpolated at `t_state + tau_bar`, clamped to
 //!    `p_meas +- a dt^2`, `v_meas +- a dt`;
 //! 5. C3 solve; plan knot `k` at time `t_state + tau_bar + k dt`.
@@ -13,7 +15,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::admm::{AdmmOptions, C3Solver, SolveStatus, consensus_kind};
-use crate::dynamics::{I_P_EE, I_V_EE, NU, NX};
+use crate::dynamics::{I_P_EE, I_V_EE, I_V_TRAY, I_W_TRAY, NU, NX};
 use crate::error::C3Error;
 use crate::lcs::{Lcs, LcsFactory, RAYS_PER_CONTACT, check_state};
 use crate::params::C3Params;
@@ -233,6 +235,12 @@ impl C3Controller {
         };
         self.tau_bar = Some(tau);
         self.x_meas.copy_from_slice(x);
+        if self.params.zero_object_velocity {
+            // The authors' estimator publishes the tray pose with zero velocity.
+            for i in (I_W_TRAY..I_W_TRAY + 3).chain(I_V_TRAY..I_V_TRAY + 3) {
+                self.x_meas[i] = 0.0;
+            }
+        }
         self.x_des.copy_from_slice(x_des);
         self.factory.build(self.x_meas.as_slice(), &mut self.lcs)?;
         self.x0.copy_from(&self.x_meas);

@@ -142,6 +142,12 @@ pub struct C3Params {
     pub miqp: MiqpParams,
     #[serde(default)]
     pub latency: LatencyParams,
+    /// Set the tray's angular and linear velocity (`w_w_tray`, `v_w_tray`) of the measured state
+    /// to 0 before planning (the LCS linearisation point and `x0`), as the paper-era code of the
+    /// authors did: its tray velocity was never estimated and was published as zeros
+    /// (`c3-dairlib-notes.md` 3.9 and 7.6). Default false (use the measured velocity).
+    #[serde(default)]
+    pub zero_object_velocity: bool,
 }
 
 fn bad(field: &str, rule: &str, value: impl std::fmt::Debug) -> C3Error {
