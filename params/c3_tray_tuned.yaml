@@ -46,3 +46,6 @@ qp_backend: riccati      # riccati (fast, exact) | clarabel (oracle)
 warm_start: true
 miqp: { big_m: 100000, box_bound: 100, max_nodes: 5000 }
 latency: { use_predicted_x0: true, solve_time_filter_alpha: 0.95, max_accel: 10, min_ee_speed: 0.01 }
+# Measured tray velocity in C3's state (c3_tray.yaml, the paper's configuration, zeroes it as the
+# authors' code did; this file, like its projection c3_plus, differs from it there too).
+zero_object_velocity: false

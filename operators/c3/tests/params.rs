@@ -1,4 +1,5 @@
-//! Parameter files: the shipped Table III / IV files load; bad files are rejected with the field.
+//! Parameter files: the shipped Table III / IV files load (c3_tray.yaml: Table III with the MIQP
+//! projection and zero tray velocity); bad files are rejected with the field.
 #![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
@@ -20,6 +21,13 @@ fn shipped_files_hold_the_papers_tables() {
     assert_eq!(p.u_max, vec![10.0, 10.0, 30.0]);
     assert_eq!(p.q_ee_min, vec![0.4, -0.1, 0.35]);
     assert_eq!(p.qp_backend, QpBackend::Riccati);
+    // The paper's projection, and the authors' zero tray velocity in C3's state.
+    assert_eq!(p.projection, ProjectionKind::Miqp);
+    assert!(p.zero_object_velocity);
+    // The tuned file keeps the fast projection and the measured tray velocity.
+    let t = C3Params::from_yaml_str(&shipped("c3_tray_tuned.yaml")).unwrap();
+    assert_eq!(t.projection, ProjectionKind::C3Plus);
+    assert!(!t.zero_object_velocity);
     let w = C3Params::from_yaml_str(&shipped("c3_wall.yaml")).unwrap();
     assert_eq!(w.scene, SceneKind::Wall);
     assert_eq!((w.N, w.dt, w.rho), (4, 0.05, 5.0));
