@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use crate::{C3Controller, C3Params, Scene};
+use crate::{C3Controller, C3Params, PlantModel, Scene, TrayInertia};
 use palmflow_messages::{C3Diagnostics, C3Plan, LcsState, SolveStatus as PlanStatus, Target};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
@@ -23,7 +23,7 @@ pub enum SolveTime {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct C3OpParams {
-    /// C3 parameter file (paper Table III / IV terms), relative to the working directory.
+    /// C3 parameter file (paper Table III / IV terms), relative to the graph file's folder.
     /// Default `params/c3_tray.yaml`.
     pub file: String,
     /// Modelled computation delay, ms: in `clock: lockstep` a plan solved from the state at `t`
@@ -31,11 +31,27 @@ pub struct C3OpParams {
     pub latency_ms: f64,
     /// Solve time fed to C3's latency compensation. Default `modelled`.
     pub solve_time: SolveTime,
+    /// Scene file whose `tray` (URDF and payloads) is C3's object model (and whose `robot.urdf`
+    /// gives the EE disk's mass and radius): point it at the simulator's scene to model its
+    /// payloads, leave the default to leave them unmodelled. Relative to the graph file's folder.
+    /// Default `models/scenes/tray_supports.yaml` (the paper's tray: the same LCS as the built-in
+    /// model).
+    pub object_scene: String,
+    /// How the tray's own body is modelled: `uniform_cylinder` (the URDF mass spread over its
+    /// collision cylinder, as the paper) or `urdf` (the URDF `<inertial>` as written). Default
+    /// `uniform_cylinder`.
+    pub tray_inertia: TrayInertia,
 }
 
 impl Default for C3OpParams {
     fn default() -> Self {
-        Self { file: "params/c3_tray.yaml".into(), latency_ms: 10.0, solve_time: SolveTime::Modelled }
+        Self {
+            file: "params/c3_tray.yaml".into(),
+            latency_ms: 10.0,
+            solve_time: SolveTime::Modelled,
+            object_scene: "models/scenes/tray_supports.yaml".into(),
+            tray_inertia: TrayInertia::UniformCylinder,
+        }
     }
 }
 
@@ -74,9 +90,17 @@ impl Operator for C3Op {
 
     fn new(p: C3OpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
-        let params = C3Params::from_yaml_file(p.file.as_ref())
-            .map_err(|e| err(format!("params.file `{}`: {e} (paths are relative to the working directory)", p.file)))?;
-        let c3 = C3Controller::new(params.clone(), Scene::from_kind(params.scene)).map_err(|e| err(e.to_string()))?;
+        let params = C3Params::from_yaml_file(&setup.resolve_path(&p.file)).map_err(|e| {
+            err(format!("params.file `{}`: {e} (relative paths are taken from the graph file's folder)", p.file))
+        })?;
+        let model = PlantModel::from_scene_file(&setup.resolve_path(&p.object_scene), p.tray_inertia).map_err(|e| {
+            err(format!(
+                "params.object_scene `{}`: {e} (relative paths are taken from the graph file's folder)",
+                p.object_scene
+            ))
+        })?;
+        let scene = Scene::for_model(params.scene, &model);
+        let c3 = C3Controller::with_model(params, scene, &model).map_err(|e| err(e.to_string()))?;
         let state = setup.input("state")?;
         setup.trigger_on(&state);
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
