@@ -36,7 +36,7 @@ operators:
   c3:
     kind: c3
     # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
-    params: { file: ../params/c3_tray_tuned.yaml, latency_ms: 20 }
+    params: { file: ../params/c3_tray_tuned.yaml, object_scene: ../models/scenes/tray_supports.yaml, latency_ms: 20 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     kind: trajectory

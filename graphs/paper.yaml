@@ -33,7 +33,7 @@ operators:
     inputs: { state: state/lcs_state }
   c3:
     kind: c3
-    params: { file: ../params/c3_tray.yaml, latency_ms: 25 }
+    params: { file: ../params/c3_tray.yaml, object_scene: ../models/scenes/tray_supports.yaml, latency_ms: 25 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     kind: trajectory

@@ -60,7 +60,7 @@ operators:
     machine: mpc
     kind: c3
     # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
-    params: { file: ../params/c3_tray_tuned.yaml, latency_ms: 20 }
+    params: { file: ../params/c3_tray_tuned.yaml, object_scene: ../models/scenes/tray_supports.yaml, latency_ms: 20 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     machine: robot

@@ -31,6 +31,7 @@ operators:
     params:
       targets: [{ tray: [0.55, 0.0, 0.485], ee: [0.55, 0.0, 0.469], idle_s: 0.0, yaw_deg: 0.0 }]
       time_limit_s: 30.0
+    inputs: { state: state/lcs_state }
   c3:
     kind: c3
     params: { file: ../params/c3_wall.yaml, object_scene: ../models/scenes/tray_wall.yaml, latency_ms: 25 }

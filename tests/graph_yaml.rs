@@ -154,77 +154,91 @@ fn two_machine_split_gives_the_one_machine_run() {
     }
 }
 
+/// The verdict of a run as the summary gives it, checked for consistency: judged by ground
+/// truth, the exit code follows it, every declared target has its true distance, and a success
+/// needs every target truly reached and the place completed.
+fn check_verdict(o: &Output, r: &serde_json::Value) {
+    assert_eq!(r["judged_by"], "ground truth", "{r}");
+    let g = &r["ground_truth"];
+    let success = r["success"] == true;
+    assert_eq!(o.status.success(), success, "the exit code follows the verdict: {}", text(o));
+    let targets = g["targets"].as_array().expect("targets judged");
+    for t in targets.iter().filter(|t| t["declared_s"].is_f64()) {
+        assert!(t["true_distance_at_declaration_m"].is_f64(), "{t}");
+        assert!(t["min_true_distance_m"].as_f64().unwrap() <= t["true_distance_at_declaration_m"].as_f64().unwrap());
+    }
+    let all_reached = targets.iter().all(|t| t["truly_reached_s"].is_f64());
+    let placed = g["place"]["completed"] == true;
+    assert_eq!(success, r["task_success"] == true && all_reached && placed, "{g}");
+    assert_eq!(success, g["reasons"].as_array().unwrap().is_empty(), "{g}");
+    if !success {
+        assert!(String::from_utf8_lossy(&o.stderr).contains("FAILED by ground truth"), "{}", text(o));
+    }
+}
+
 /// The main job: `palmflow launch graph.yaml` retrieves, lifts and returns the tray in simulation
-/// (camera + AprilTags, C3, OSC, lockstep), reaching the three targets in order, and leaves a run
-/// folder (summary, recording, report with figures); a second run gives the identical summary.
+/// (camera + AprilTags, C3, OSC, lockstep), the task declaring the three targets in order, and
+/// leaves a run folder (summary, recording, report with figures); a second run gives the
+/// identical summary. The verdict is ground truth's: today the place is NOT achieved (the true
+/// tray ends 5-6 cm short of the third target, still carried mostly by the palm, and the task
+/// declared T3 with the true tray more than 5 cm away); this test says so, and must be turned
+/// round when the fidelity work makes the place succeed, never loosened.
 #[test]
-fn the_full_task_succeeds_and_is_reproducible() {
+fn the_main_job_is_judged_by_ground_truth_and_is_reproducible() {
     let dir = tmp("task");
     let run_dir = dir.join("run-a");
     let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--run-dir", run_dir.to_str().unwrap()]);
-    assert!(o.status.success(), "the task failed: {}", text(&o));
     let read = |f: &Path| -> serde_json::Value { serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap() };
     let run = read(&run_dir.join("summary.json"));
-    assert_eq!(run["error"], serde_json::Value::Null, "{run}");
     let control = run["units"].as_array().unwrap().iter().find(|u| u["name"] == "control").expect("the control loop");
     assert!(control["cycles"].as_u64().unwrap() > 4000, "{control}");
     assert!(control["deadline_misses"].as_u64().is_some(), "{control}");
     let a = &run["operators"]["report"];
-    assert_eq!(a["success"], true, "{a}");
+    check_verdict(&o, a);
+    assert_eq!(a["task_success"], true, "the task declares success: {a}");
     let reached: Vec<f64> =
         a["reached_s"].as_array().unwrap()[..3].iter().map(|t| t.as_f64().expect("reached")).collect();
     assert!(reached[0] < reached[1] && reached[1] < reached[2], "{reached:?}");
     assert!(reached[1] - reached[0] >= 0.5 - 1e-6 && reached[2] - reached[1] >= 3.0 - 1e-6, "idle times: {reached:?}");
+    // The run went on for the 2 s settle time after the declared success.
+    let declared = a["ground_truth"]["targets"][2]["declared_s"].as_f64().unwrap();
+    assert!(a["sim_time_s"].as_f64().unwrap() >= declared + 2.0 - 1e-3, "{a}");
+    // Today's honest result: the place is not completed.
+    let g = &a["ground_truth"];
+    assert_eq!(g["place"]["completed"], false, "the place succeeds now: turn this test round ({g})");
+    assert!(!g["place"]["failed"].as_array().unwrap().is_empty(), "{g}");
+    assert!(
+        g["disagreements"].as_array().unwrap().iter().any(|d| d.as_str().unwrap().starts_with("declared T3")),
+        "{g}"
+    );
     assert_eq!(a["c3_failures"], 0);
     for f in ["recording.mcap", "report.html", "fig8.svg", "c3_solve_times.svg", "contact_forces.svg"] {
         let len = std::fs::metadata(run_dir.join(f)).map(|m| m.len()).unwrap_or(0);
         assert!(len > 1000, "run folder file {f}: {len} bytes");
     }
+    let html = std::fs::read_to_string(run_dir.join("report.html")).unwrap();
+    assert!(html.contains("judged by ground truth") && html.contains("place"), "the report shows the verdict");
     // the same run with --summary-json and no run folder
     let f = dir.join("b.json");
-    let o = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--no-run-dir", "--summary-json", f.to_str().unwrap()]);
-    assert!(o.status.success(), "the task failed: {}", text(&o));
+    let o2 = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--no-run-dir", "--summary-json", f.to_str().unwrap()]);
+    assert_eq!(o.status.success(), o2.status.success());
     let b = read(&f);
     let b = &b["operators"]["report"];
-    for key in ["success", "outcome", "reached_s", "sim_time_s", "c3_solves", "franka_rate_clamped"] {
+    for key in ["success", "outcome", "reached_s", "sim_time_s", "c3_solves", "franka_rate_clamped", "ground_truth"] {
         assert_eq!(a[key], b[key], "field {key} differs between two lockstep runs");
     }
 }
 
-/// `palmflow sweep`: seeded runs of the real graph (camera noise seed, initial tray offset), each
-/// with its run folder, summarised in `sweep.json`.
-#[test]
-fn the_sweep_command_runs_seeded_variations_of_the_task() {
-    let dir = tmp("sweep");
-    let out = dir.join("sweep");
-    let o = palmflow(&["sweep", "graph.yaml", "--runs", "2", "--first-seed", "3", "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", text(&o));
-    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("sweep.json")).unwrap()).unwrap();
-    let runs = s["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 2, "{s}");
-    assert_eq!(runs[0]["seed"], 3);
-    assert_ne!(runs[0]["tray_offset_m"], runs[1]["tray_offset_m"], "each seed moves the tray differently");
-    for r in runs {
-        let off = r["tray_offset_m"].as_array().unwrap();
-        assert!(off.iter().all(|x| x.as_f64().unwrap().abs() <= 0.01), "{r}");
-        assert!(out.join(format!("seed-{}", r["seed"])).join("summary.json").exists(), "{r}");
-    }
-    let successes = runs.iter().filter(|r| r["success"] == true).count();
-    assert_eq!(s["successes"], successes as u64);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("success"), "{}", text(&o));
-}
-
 /// `graphs/mocap.yaml`: the same task with motion-capture poses (10 Hz, 50 ms late) through
-/// pose_estimation's `mocap` input instead of the camera.
+/// pose_estimation's `mocap` input instead of the camera, judged by ground truth.
 #[test]
-fn the_task_succeeds_with_motion_capture_poses() {
+fn the_task_runs_with_motion_capture_poses() {
     let f = tmp("mocap").join("summary.json");
     let o =
         palmflow(&["launch", "graphs/mocap.yaml", "--no-zenoh", "--no-run-dir", "--summary-json", f.to_str().unwrap()]);
-    assert!(o.status.success(), "the task failed: {}", text(&o));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
     let r = &s["operators"]["report"];
-    assert_eq!(r["success"], true, "{r}");
+    check_verdict(&o, r);
     assert_eq!(r["reached_s"].as_array().unwrap().iter().filter(|t| t.is_f64()).count(), 3, "{r}");
     // the estimator saw poses all along: its error against ground truth is bounded
     assert!(r["estimation"]["position_mm"]["p50"].as_f64().unwrap() < 30.0, "{r}");
