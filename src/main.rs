@@ -15,7 +15,7 @@ fn registry() -> palmflow_runtime::Registry {
         .add::<palmflow_pose_estimation::operator::PoseOp>("pose_estimation")
         .add::<palmflow_state_estimation::operator::StateEstimationOp>("state_estimation")
         .add::<palmflow_task::operator::TaskOp>("task")
-        .add::<palmflow_task::operator::ReportOp>("report")
+        .add::<palmflow_report::ReportOp>("report")
         .add::<palmflow_c3::operator::C3Op>("c3")
         .add::<palmflow_trajectory::operator::TrajectoryOp>("trajectory")
         .add::<palmflow_osc::operator::OscOp>("osc");

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use palmflow_task::plots::{
+use palmflow_report::plots::{
     self, BLUE, BROWN, Dash, Figure, GRAY, GREEN, Mark, ORANGE, PURPLE, Panel, RED, Rule, Series,
 };
 

@@ -61,7 +61,7 @@
 //! after a late release (TrayLost), seed 5 does not reach the third target (TimeLimit). With 2
 //! retries the harness still holds 22 of 30: the second drag of its six retried seeds (11, 13,
 //! 16, 17, 25, 29) does not reach target 1 before the 20 s limit. The graph
-//! does better: `palmflow sweep graph.yaml`, seeds 1-20, 20 of 20 (the 7 retried runs, seeds 7,
+//! does better: `palmflow experiment sweep` (the task's own verdict), seeds 1-20, 20 of 20 (the 7 retried runs, seeds 7,
 //! 8, 9, 13, 16, 17, 19, all succeed after one retry, at 8.4-8.6 s); 13 of 20 without retries.
 //! The harness's pose stream differs from the graph's (10 Hz with 1 mm noise here; in the graph
 //! about 20 Hz, the pose pipeline being busy for 50 ms per 30 Hz frame, with about 0.1 mm error),

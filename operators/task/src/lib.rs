@@ -36,12 +36,6 @@
 pub mod closed_loop;
 #[cfg(feature = "operator")]
 pub mod operator;
-#[cfg(feature = "operator")]
-pub mod plots;
-#[cfg(feature = "operator")]
-pub mod report;
-#[cfg(feature = "operator")]
-pub mod verdict;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -155,9 +149,10 @@ impl Default for TaskParams {
 /// stays within 1 mm over a 2 s hold, and so it does when the EE target is moved under the tray.
 /// Waiting therefore cannot rescue such a run, but starting over can: the drag's end is
 /// chaotic (where the tray stops on the supports sets the offset), so a second drag from the
-/// supports usually ends with the palm under the tray. `palmflow sweep graph.yaml` (2 retries):
-/// 20 of 20 seeds succeed, 7 of them after one retry (3.3 s later), against 13 of 20 without.
-/// Out of retries, the run ends before the lift instead of letting the tray fall.
+/// supports usually ends with the palm under the tray. `palmflow experiment sweep` on graph.yaml
+/// (2 retries): the task declared success in 20 of 20 seeds, 7 of them after one retry (3.3 s
+/// later), against 13 of 20 without (by ground truth the place is not yet completed: see the
+/// README). Out of retries, the run ends before the lift instead of letting the tray fall.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PalmGate {

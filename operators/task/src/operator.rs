@@ -1,7 +1,4 @@
-//! The `task` operator: LCS state in; the C3 target and the task status out. The `report`
-//! operator lives in [`crate::report`] (re-exported here).
-
-pub use crate::report::{ReportOp, ReportParams, RunSummary};
+//! The `task` operator: LCS state in; the C3 target and the task status out.
 
 use crate::{Outcome, TaskParams, TaskSequencer};
 use palmflow_messages::{LcsState, TASK_MAX_TARGETS, Target, TaskOutcome, TaskStatus};

@@ -487,7 +487,7 @@ pub fn c3_figure(s: &RunSeries) -> Figure {
     ms.sort_by(f64::total_cmp);
     let pick = |ok: bool| s.c3.iter().filter(|c| c.1.ok == ok).map(|c| (c.0, c.1.wall_ms)).collect();
     let hrule = |q: f64, name: &str, dash| {
-        let v = crate::report::percentile(&ms, q);
+        let v = crate::summary::percentile(&ms, q);
         Rule { at: v, color: PURPLE, dash, text: String::new(), legend: format!("{name} {v:.2} ms") }
     };
     let hrules = if ms.is_empty() {

@@ -1,28 +1,21 @@
-//! The `report` operator: watches a task run and, when it ends, returns its summary (the
-//! `operators.report` part of the run's `summary.json`), prints one line about it and writes the
-//! figures and an HTML page into the run folder.
+//! The record of a task run and its summary: the traces behind the figures, the tray estimate
+//! against ground truth, the contact forces, and the verdict (ground truth's in simulation).
 //!
-//! Inputs (all but `status` optional): `status` (TaskStatus), `target` (Target), `c3`
-//! (C3Diagnostics, every sample), `franka` (FrankaStatus), `truth` (SimGroundTruth, every
-//! sample) and `state` (LcsState, every sample). A status that is done without success makes the
-//! tick fail, so the launch exits non-zero; the report is written all the same.
-//!
-//! The tray estimate error pairs each `state` (`x[7..10]` tray position, `x[16..19]` tray linear
-//! velocity of the 19-dim LCS layout) with the `truth` of the same stamp. Contact forces come
-//! from the simulator's pairs in contact, named by their bodies (`SimContact::a`, `b`): the tray
-//! with the EE disk, the tray with the supports, whatever the scene.
+//! The tray estimate error pairs each `state` (tray position and linear velocity of the 19-dim LCS
+//! layout) with the `truth` of the same stamp. Contact forces come from the simulator's pairs in
+//! contact, named by their bodies (`SimContact::a`, `b`): the tray with the EE disk, the tray with
+//! the supports, whatever the scene.
 //!
 //! Buffers are sized once for [`RESERVED_SIM_S`] of graph time; a longer run thins them (every
-//! other row, twice the period), so memory stays bounded. The report is not in the 1 kHz loop.
+//! other row, twice the period), so memory stays bounded.
 
 use std::collections::VecDeque;
-use std::path::Path;
 
 use palmflow_messages::{
     C3Diagnostics, FrankaStatus, LcsState, SIM_MAX_CONTACTS, SimBody, SimGroundTruth, Target, TaskStatus,
 };
 use palmflow_runtime::launch::UnitSummary;
-use palmflow_runtime::{Input, Io, Operator, OperatorError, ParamCheck, Params, PortDecl, RunEnd, Setup, input};
+use palmflow_runtime::{ParamCheck, Params, RunEnd};
 use serde::{Deserialize, Serialize};
 
 use crate::plots::{self, C3Solve, ContactForces, EstimationError, RunSeries, TargetStep};
@@ -68,7 +61,7 @@ impl Params for ReportParams {
 }
 
 /// Nanoseconds as seconds (correctly rounded: 1_200_000_000 ns is 1.2 s).
-fn secs(ns: u64) -> f64 {
+pub(crate) fn secs(ns: u64) -> f64 {
     ns as f64 / 1e9
 }
 
@@ -653,7 +646,7 @@ impl RunSummary {
     }
 
     /// The HTML page's tables.
-    fn sections(&self, run: &RunEnd) -> Vec<(String, Vec<(String, String)>)> {
+    pub(crate) fn sections(&self, run: &RunEnd) -> Vec<(String, Vec<(String, String)>)> {
         let kv = |k: &str, v: String| (k.to_string(), v);
         let mut run_rows = vec![
             kv("graph", run.graph.to_string()),
@@ -783,134 +776,6 @@ impl RunSummary {
             ));
         }
         sections
-    }
-}
-
-/// Draws one figure of the run as SVG.
-type DrawFn = fn(&RunSeries) -> Result<String, plots::PlotError>;
-
-/// Writes the figures and the HTML page into `dir`; returns the names written (warnings on
-/// stderr for the others).
-fn write_files(dir: &Path, log: &RunLog, summary: &RunSummary, run: &RunEnd) -> Vec<String> {
-    let series = log.series(&summary.reached_s);
-    let figures: [(&str, &str, DrawFn); 4] = [
-        ("fig8.svg", "EE and tray x / z against time (paper Fig. 8)", plots::fig8_svg),
-        ("c3_solve_times.svg", "C3 wall-clock solve time per plan", plots::c3_solve_times_svg),
-        ("contact_forces.svg", "Contact forces on the tray", plots::contact_forces_svg),
-        ("estimation_error.svg", "Tray state estimation error", plots::estimation_error_svg),
-    ];
-    let mut written = Vec::new();
-    let mut shown = Vec::new();
-    let write = |name: &str, text: &str, written: &mut Vec<String>| match std::fs::write(dir.join(name), text) {
-        Ok(()) => written.push(name.to_string()),
-        Err(e) => eprintln!("palmflow: report: cannot write {}: {e}", dir.join(name).display()),
-    };
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        eprintln!("palmflow: report: cannot create the run folder {}: {e}", dir.display());
-        return written;
-    }
-    for (name, caption, draw) in figures {
-        match draw(&series) {
-            Ok(svg) => {
-                write(name, &svg, &mut written);
-                shown.push((caption.to_string(), svg));
-            }
-            Err(e) => eprintln!("palmflow: report: {e}"),
-        }
-    }
-    let title = format!("palmflow run of {}: {}", run.graph, summary.outcome);
-    write("report.html", &plots::report_html(&title, &summary.sections(run), &shown), &mut written);
-    written
-}
-
-/// The `report` operator (see the module doc).
-pub struct ReportOp {
-    status_in: Input<TaskStatus>,
-    target_in: Input<Target>,
-    c3_in: Input<C3Diagnostics>,
-    franka_in: Input<FrankaStatus>,
-    truth_in: Input<SimGroundTruth>,
-    state_in: Input<LcsState>,
-    log: RunLog,
-    failed: bool,
-}
-
-impl ReportOp {
-    /// The summary of what has been seen so far (no loops, no files).
-    pub fn summary(&self) -> RunSummary {
-        self.log.summary(0.0, &[])
-    }
-}
-
-impl Operator for ReportOp {
-    type Params = ReportParams;
-    const INPUTS: &'static [PortDecl] = &[
-        input::<TaskStatus>("status"),
-        input::<Target>("target").optional(),
-        input::<C3Diagnostics>("c3").optional().queued(),
-        input::<FrankaStatus>("franka").optional(),
-        input::<SimGroundTruth>("truth").optional().queued(),
-        input::<LcsState>("state").optional().queued(),
-    ];
-    const OUTPUTS: &'static [PortDecl] = &[];
-
-    fn new(params: ReportParams, setup: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(Self {
-            status_in: setup.input("status")?,
-            target_in: setup.input("target")?,
-            c3_in: setup.input("c3")?,
-            franka_in: setup.input("franka")?,
-            truth_in: setup.input("truth")?,
-            state_in: setup.input("state")?,
-            log: RunLog::new(&params),
-            failed: false,
-        })
-    }
-
-    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        if let Some(d) = io.read_fresh(&self.c3_in) {
-            self.log.on_c3(d);
-        }
-        if let Some(f) = io.read_fresh(&self.franka_in) {
-            self.log.on_franka(f);
-        }
-        if let Some(t) = io.read_fresh(&self.target_in) {
-            self.log.on_target(t);
-        }
-        if let Some(g) = io.read_fresh(&self.truth_in) {
-            self.log.on_truth(g);
-        }
-        if let Some(s) = io.read_fresh(&self.state_in) {
-            self.log.on_state(s);
-        }
-        if let Some(s) = io.read_fresh(&self.status_in) {
-            self.log.on_status(s);
-            if s.done && !self.failed {
-                // The run is over: the verdict decides the exit code (by ground truth in
-                // simulation, else the task's own).
-                let (t_s, outcome) = (secs(s.stamp_ns), s.outcome);
-                let failure = match self.log.ground_truth() {
-                    Some(g) if !g.success => Some(format!("by ground truth: {}", g.reasons.join("; "))),
-                    Some(_) => None,
-                    None if !s.success => Some(format!("{outcome:?} (the task's own verdict: no ground truth)")),
-                    None => None,
-                };
-                if let Some(why) = failure {
-                    self.failed = true;
-                    return Err(io.error(format!("the task failed at t = {t_s:.3} s {why}")));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn report(&mut self, run: &RunEnd) -> Option<serde_json::Value> {
-        let mut summary = self.log.summary(run.wall_s, run.units);
-        if let Some(dir) = run.run_dir {
-            summary.files = write_files(dir, &self.log, &summary, run);
-        }
-        eprintln!("{}", summary.line());
-        serde_json::to_value(&summary).ok()
     }
 }
 

@@ -22,7 +22,7 @@ use std::collections::VecDeque;
 use palmflow_messages::{SimGroundTruth, Target, TaskStatus};
 use serde::{Deserialize, Serialize};
 
-use crate::report::contact_forces;
+use crate::summary::contact_forces;
 
 /// What the tray must rest on when the place is completed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -184,7 +184,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// `a - b` wrapped into (-180, 180], degrees.
 fn yaw_error_deg(a_rad: f64, b_deg: f64) -> f64 {
-    crate::angle_diff(a_rad, b_deg.to_radians()).to_degrees()
+    palmflow_task::angle_diff(a_rad, b_deg.to_radians()).to_degrees()
 }
 
 impl GroundTruthJudge {
@@ -613,9 +613,9 @@ mod tests {
         j.on_truth(&g); // in position, yaw 0: 30 deg off
         assert!(!j.verdict(true).targets[0].truly_reached());
         assert!((j.verdict(true).targets[0].yaw_deg.unwrap() - 30.0).abs() < 1e-9);
-        let q = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), 25f64.to_radians());
+        let half = 12.5f64.to_radians(); // 25 deg about z
         g.stamp_ns = MS;
-        g.q_tray_wxyz = [q.w, q.i, q.j, q.k];
+        g.q_tray_wxyz = [half.cos(), 0.0, 0.0, half.sin()];
         j.on_truth(&g);
         assert_eq!(j.verdict(true).targets[0].truly_reached_s, Some(0.001), "within 10 deg");
     }
