@@ -12,4 +12,10 @@ pub enum SolveStatus {
     Infeasible,
     /// The solver failed numerically.
     NumericalError,
+    /// No solve ran: the input (state, target) was not finite or not of the documented layout
+    /// (appended last, so the other variants keep their wire tags).
+    BadInput,
+    /// A branch and bound stopped at its node limit; the result is the best point found
+    /// (appended last).
+    NodeLimit,
 }

@@ -2,7 +2,8 @@
 
 use std::time::{Duration, Instant};
 
-use crate::{C3Controller, C3Params, PlantModel, Scene, TrayInertia};
+use crate::qp::QpStatus;
+use crate::{C3Controller, C3Params, PlantModel, Scene, SolveStatus, TrayInertia};
 use palmflow_messages::{C3Diagnostics, C3Plan, LcsState, SolveStatus as PlanStatus, Target};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
@@ -76,13 +77,6 @@ pub struct C3Op {
     failures: u64,
 }
 
-impl C3Op {
-    /// Solves that produced no plan so far.
-    pub fn failures(&self) -> u64 {
-        self.failures
-    }
-}
-
 impl Operator for C3Op {
     type Params = C3OpParams;
     const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state"), input::<Target>("target")];
@@ -129,6 +123,10 @@ impl Operator for C3Op {
         let wall_s = started.elapsed().as_secs_f64();
         self.last_solve_s = wall_s;
         self.seq += 1;
+        let status = match &result {
+            Ok(plan) => plan_status(&plan.status),
+            Err(_) => PlanStatus::BadInput,
+        };
         let plan = match result {
             Ok(plan) if plan.status.has_plan() => Some(plan),
             Ok(_) | Err(_) => None,
@@ -139,7 +137,7 @@ impl Operator for C3Op {
         d.seq = self.seq;
         d.wall_solve_s = wall_s;
         d.failures = self.failures;
-        d.status = if plan.is_some() { PlanStatus::Solved } else { PlanStatus::NumericalError };
+        d.status = status;
         let Some(plan) = plan else { return Ok(()) };
         let (nh, m) = (plan.u.ncols(), plan.lambda.nrows());
         let msg = io.write(&self.plan);
@@ -165,7 +163,42 @@ impl Operator for C3Op {
         msg.n_lambda = m as u32;
         msg.solve_time_s = solve_time_s;
         msg.iterations = self.c3.params().admm_iterations as u32;
-        msg.status = PlanStatus::Solved;
+        msg.status = status;
         Ok(())
+    }
+}
+
+/// The wire status of a C3 solve, one for one (a failed QP keeps its own reason).
+fn plan_status(s: &SolveStatus) -> PlanStatus {
+    match s {
+        SolveStatus::Solved => PlanStatus::Solved,
+        SolveStatus::ProjectionNodeLimit => PlanStatus::NodeLimit,
+        SolveStatus::ProjectionInfeasible => PlanStatus::Infeasible,
+        SolveStatus::QpFailed(q) => match q {
+            QpStatus::Solved => PlanStatus::Solved,
+            QpStatus::Infeasible => PlanStatus::Infeasible,
+            QpStatus::MaxIterations => PlanStatus::MaxIterations,
+            QpStatus::NumericalError => PlanStatus::NumericalError,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_solve_status_reaches_the_wire_with_its_own_reason() {
+        let cases = [
+            (SolveStatus::Solved, PlanStatus::Solved),
+            (SolveStatus::ProjectionNodeLimit, PlanStatus::NodeLimit),
+            (SolveStatus::ProjectionInfeasible, PlanStatus::Infeasible),
+            (SolveStatus::QpFailed(QpStatus::Infeasible), PlanStatus::Infeasible),
+            (SolveStatus::QpFailed(QpStatus::MaxIterations), PlanStatus::MaxIterations),
+            (SolveStatus::QpFailed(QpStatus::NumericalError), PlanStatus::NumericalError),
+        ];
+        for (s, wire) in cases {
+            assert_eq!(plan_status(&s), wire, "{s:?}");
+        }
     }
 }

@@ -163,7 +163,7 @@ impl Operator for OscOp {
         dm.status = match out.status {
             OscStatus::Solved => SolveStatus::Solved,
             OscStatus::QpFailed => SolveStatus::NumericalError,
-            OscStatus::BadState => SolveStatus::Infeasible,
+            OscStatus::BadState => SolveStatus::BadInput,
         };
         dm.iterations = d.qp_iterations;
         dm.p_error = d.position_error_m;

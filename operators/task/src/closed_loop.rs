@@ -82,7 +82,7 @@ use palmflow_state_estimation::{
 };
 use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 
-use crate::{MAX_TARGETS, Outcome, PalmGate, TaskParamError, TaskParams, TaskSequencer};
+use crate::{MAX_TARGETS, PalmGate, TaskOutcome, TaskParamError, TaskParams, TaskSequencer};
 
 /// Most C3 plans in flight (solved, not yet delivered) at once.
 pub const MAX_PLANS_IN_FLIGHT: usize = 32;
@@ -271,7 +271,7 @@ pub struct Sample {
 /// What a run measured that does not depend on the machine (compare two runs with `==`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSummary {
-    pub outcome: Outcome,
+    pub outcome: TaskOutcome,
     /// When each target was first reached (sim time, s), per target of the task.
     pub reached_at_s: Vec<Option<f64>>,
     /// Per target: the largest distance of the tray (ground truth) from it during its idle time
@@ -339,11 +339,11 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Whether the task succeeded for real: the sequencer says [`Outcome::Success`], every target
+    /// Whether the task succeeded for real: the sequencer says [`TaskOutcome::Success`], every target
     /// was reached, and the tray stayed near each target during its idle time
     /// ([`RunSummary::held_every_target`]).
     pub fn success(&self) -> bool {
-        self.run.outcome == Outcome::Success
+        self.run.outcome == TaskOutcome::Success
             && self.run.reached_at_s.iter().all(|r| r.is_some())
             && self.run.held_every_target
     }
@@ -361,7 +361,7 @@ impl std::fmt::Display for Summary {
              est err max {:.1} mm; EE err max {:.1} mm; \
              OSC qp fail {}, acc clamp {}; franka torque/rate/vel {}/{}/{}; traj expired {} ticks; wall {:.2} s",
             r.outcome,
-            if r.outcome == Outcome::Success && !r.held_every_target { " (NOT HELD)" } else { "" },
+            if r.outcome == TaskOutcome::Success && !r.held_every_target { " (NOT HELD)" } else { "" },
             reached.join(", "),
             r.max_idle_excursion_m.iter().map(|e| format!("{:.0}", e * 1e3)).collect::<Vec<_>>().join(", "),
             r.sim_time_s,
@@ -480,7 +480,7 @@ pub struct ClosedLoop {
     record_every: usize,
     samples: Vec<Sample>,
     run: RunSummary,
-    outcome: Outcome,
+    outcome: TaskOutcome,
     /// The filter's estimate in the last tick (at that tick's time).
     tray_estimate: Option<TrayEstimate>,
 }
@@ -585,7 +585,7 @@ impl ClosedLoop {
             record_every: cfg.record_every,
             samples: Vec::with_capacity((max_ticks as usize).checked_div(cfg.record_every).map_or(0, |n| n + 1)),
             run: RunSummary {
-                outcome: Outcome::Running,
+                outcome: TaskOutcome::Running,
                 reached_at_s: vec![None; n_targets],
                 max_idle_excursion_m: vec![0.0; n_targets],
                 held_every_target: false,
@@ -605,7 +605,7 @@ impl ClosedLoop {
                 franka_velocity_braked: 0,
                 trajectory_expired_ticks: 0,
             },
-            outcome: Outcome::Running,
+            outcome: TaskOutcome::Running,
             tray_estimate: None,
         })
     }
@@ -616,7 +616,7 @@ impl ClosedLoop {
     }
 
     /// The task outcome so far.
-    pub fn outcome(&self) -> Outcome {
+    pub fn outcome(&self) -> TaskOutcome {
         self.outcome
     }
 
@@ -656,7 +656,7 @@ impl ClosedLoop {
     }
 
     /// One 1 kHz tick; returns the task outcome after it.
-    pub fn tick(&mut self) -> Outcome {
+    pub fn tick(&mut self) -> TaskOutcome {
         let k = self.tick;
         let t = k as f64 * self.dt_s;
         let js = self.franka.state();
@@ -838,7 +838,7 @@ impl ClosedLoop {
     /// returns the summary and the time series.
     pub fn run(mut self) -> (Summary, Vec<Sample>) {
         let wall = Instant::now();
-        while self.outcome == Outcome::Running && self.tick < self.max_ticks {
+        while self.outcome == TaskOutcome::Running && self.tick < self.max_ticks {
             self.tick();
         }
         let mut run = self.run.clone();
@@ -848,7 +848,7 @@ impl ClosedLoop {
         run.held_every_target = run.max_idle_excursion_m.iter().all(|&e| e <= self.excursion_limit_m);
         let tray_pose = |s: &Self| s.franka.sim().body_pose(s.tray_body);
         run.final_tray_m = tray_pose(&self).translation.vector.into();
-        if self.outcome == Outcome::Success {
+        if self.outcome == TaskOutcome::Success {
             for _ in 0..self.settle_ticks {
                 self.tick();
             }

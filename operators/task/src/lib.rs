@@ -9,16 +9,16 @@
 //! The idle times are minimums: with a [`PalmGate`] (graph.yaml uses one at target 1) the lift
 //! also waits until the estimated tray centre is over the palm. A palm that does not get there
 //! in time makes the sequencer put the tray back on the supports and drag it again (up to
-//! [`PalmGate::retries`] times per cycle), then ends the run with [`Outcome::PalmNotUnderTray`]
+//! [`PalmGate::retries`] times per cycle), then ends the run with [`TaskOutcome::PalmNotUnderTray`]
 //! before the tray is lifted.
 //! Like the authors' code, the idle timer starts at the first entry and does not restart if the
 //! tray leaves the ball again (but it is measured exactly, without their whole-second
 //! truncation). Unlike that code, a tray that strays farther than `hold_radius_m` from a reached
-//! target during its idle time ends the run ([`Outcome::TrayLost`]): a tray that slid off the
+//! target during its idle time ends the run ([`TaskOutcome::TrayLost`]): a tray that slid off the
 //! palm during the hold at the second target would otherwise "reach" the third target (back on
 //! the supports) at once and count as a success.
 //!
-//! Once the last target of the last cycle is reached the task declares [`Outcome::Success`]
+//! Once the last target of the last cycle is reached the task declares [`TaskOutcome::Success`]
 //! (its own verdict, judged on the estimate) and keeps giving the final target for `settle_s`,
 //! so the place can be judged physically (the report's ground-truth verdict: the tray at rest
 //! on the supports); then [`TaskOutput::finished`] is set and the run ends. A failure finishes
@@ -38,6 +38,8 @@ pub mod closed_loop;
 pub mod operator;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+/// How a run ends: the status message's enum, one type from the sequencer to the wire.
+pub use palmflow_messages::TaskOutcome;
 use serde::{Deserialize, Serialize};
 
 /// Most targets of one cycle.
@@ -93,7 +95,7 @@ pub struct TaskParams {
     /// Yaw error that counts as reached for a target with a `yaw_deg`, degrees. Default 10.
     pub yaw_threshold_deg: f64,
     /// Once a target is reached, the tray must stay within this distance of it until the next
-    /// target is given (its idle time), m; farther is [`Outcome::TrayLost`]. Default 0.2 (the
+    /// target is given (its idle time), m; farther is [`TaskOutcome::TrayLost`]. Default 0.2 (the
     /// closed-loop harness measures at most 0.14 in runs that hold the tray, with the filtered
     /// 10 Hz pose, and 0.25-0.40 when the tray slides off the palm).
     pub hold_radius_m: f64,
@@ -138,7 +140,7 @@ impl Default for TaskParams {
 /// A supervisor check before the lift: the target after `target` is given only once its idle
 /// time has passed *and* the estimated tray centre has stayed within `max_offset_m`
 /// (horizontally) of the palm's centre for `dwell_s`; if that has not happened `timeout_s` after
-/// the idle time, the run ends with [`Outcome::PalmNotUnderTray`], the tray still resting on
+/// the idle time, the run ends with [`TaskOutcome::PalmNotUnderTray`], the tray still resting on
 /// the supports and the palm.
 ///
 /// Why (measured with the closed-loop harness, `crate::closed_loop`): a lift that starts with
@@ -270,26 +272,6 @@ impl TaskParams {
     }
 }
 
-/// How a run ends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Outcome {
-    Running,
-    Success,
-    /// The tray fell below `fall_z_m`.
-    TrayFell,
-    /// The tray left the workspace box.
-    LeftWorkspace,
-    /// `time_limit_s` passed.
-    TimeLimit,
-    /// The tray strayed farther than `hold_radius_m` from a reached target during its idle time
-    /// (e.g. it slid off the palm).
-    TrayLost,
-    /// The state handed in was not finite.
-    BadState,
-    /// The palm did not get under the tray within the [`PalmGate`]'s timeout.
-    PalmNotUnderTray,
-}
-
 /// What the sequencer says after an update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskOutput {
@@ -306,7 +288,7 @@ pub struct TaskOutput {
     pub cycles_done: u32,
     /// When the last target of the last cycle was reached, s (NaN = not yet).
     pub succeeded_at_s: f64,
-    pub outcome: Outcome,
+    pub outcome: TaskOutcome,
     /// The run is over: it failed, or it succeeded and `settle_s` has passed.
     pub finished: bool,
     /// Retries of the [`PalmGate`] started so far, all cycles.
@@ -341,7 +323,7 @@ impl TaskSequencer {
                 reached_at_s: [f64::NAN; MAX_TARGETS],
                 cycles_done: 0,
                 succeeded_at_s: f64::NAN,
-                outcome: Outcome::Running,
+                outcome: TaskOutcome::Running,
                 finished: false,
                 retries: 0,
                 retrying: false,
@@ -380,7 +362,7 @@ impl TaskSequencer {
         if self.out.finished {
             return &self.out;
         }
-        if self.out.outcome == Outcome::Success {
+        if self.out.outcome == TaskOutcome::Success {
             // Settling: the final target stays; its angular velocity target follows the tray.
             self.out.finished = t_s - self.out.succeeded_at_s >= self.params.settle_s;
             if x[3..7].iter().all(|v| v.is_finite()) {
@@ -390,13 +372,13 @@ impl TaskSequencer {
             }
             return &self.out;
         }
-        if self.out.outcome != Outcome::Running {
+        if self.out.outcome != TaskOutcome::Running {
             self.out.finished = true;
             return &self.out;
         }
         let t0 = *self.cycle_start_s.get_or_insert(t_s);
         if !x.iter().all(|v| v.is_finite()) || !t_s.is_finite() {
-            self.out.outcome = Outcome::BadState;
+            self.out.outcome = TaskOutcome::BadState;
             self.out.finished = true;
             return &self.out;
         }
@@ -408,12 +390,12 @@ impl TaskSequencer {
         } else if self.out.phase < n {
             self.advance_target(t_s, x, &p_tray, &q_tray);
         }
-        if self.out.outcome != Outcome::Running {
+        if self.out.outcome != TaskOutcome::Running {
             // Lost from a reached target, or the palm gate timed out (decided above).
         } else if self.out.phase == n {
             self.out.cycles_done += 1;
             if self.out.cycles_done == self.params.cycles {
-                self.out.outcome = Outcome::Success;
+                self.out.outcome = TaskOutcome::Success;
                 self.out.succeeded_at_s = t_s;
                 self.out.finished = self.params.settle_s == 0.0;
             } else {
@@ -426,13 +408,13 @@ impl TaskSequencer {
                 self.under_since_s = None;
             }
         } else if p_tray.z < self.params.fall_z_m {
-            self.out.outcome = Outcome::TrayFell;
+            self.out.outcome = TaskOutcome::TrayFell;
         } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
-            self.out.outcome = Outcome::LeftWorkspace;
+            self.out.outcome = TaskOutcome::LeftWorkspace;
         } else if t_s - t0 > self.params.time_limit_s {
-            self.out.outcome = Outcome::TimeLimit;
+            self.out.outcome = TaskOutcome::TimeLimit;
         }
-        if !matches!(self.out.outcome, Outcome::Running | Outcome::Success) {
+        if !matches!(self.out.outcome, TaskOutcome::Running | TaskOutcome::Success) {
             self.out.finished = true;
         }
         let spec = match self.params.palm_gate {
@@ -456,7 +438,7 @@ impl TaskSequencer {
             return;
         }
         if (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
-            self.out.outcome = Outcome::TrayLost;
+            self.out.outcome = TaskOutcome::TrayLost;
             return;
         }
         let idle_done = t_s - reached >= spec.idle_s;
@@ -488,7 +470,7 @@ impl TaskSequencer {
                 self.out.phase = 0;
                 self.out.reached_at_s[..=k].fill(f64::NAN);
             } else {
-                self.out.outcome = Outcome::PalmNotUnderTray;
+                self.out.outcome = TaskOutcome::PalmNotUnderTray;
             }
         }
     }
@@ -551,9 +533,9 @@ mod tests {
         s.update(5.0, &state([0.45, 0.0, 0.59]));
         assert_eq!(s.output().phase, 2);
         assert_eq!(s.output().x_des[0..3], [0.6, 0.0, 0.47]);
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         s.update(6.0, &state([0.69, 0.0, 0.49]));
-        assert_eq!(s.output().outcome, Outcome::Success);
+        assert_eq!(s.output().outcome, TaskOutcome::Success);
         assert_eq!(s.output().reached_at_s[2], 6.0);
     }
 
@@ -562,25 +544,25 @@ mod tests {
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         s.update(0.0, &state([0.7, 0.0, 0.485]));
         s.update(0.1, &state([0.7, 0.0, 0.2]));
-        assert_eq!(s.output().outcome, Outcome::TrayFell);
+        assert_eq!(s.output().outcome, TaskOutcome::TrayFell);
         // The outcome is final.
         s.update(0.2, &state([0.45, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::TrayFell);
+        assert_eq!(s.output().outcome, TaskOutcome::TrayFell);
 
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         s.update(0.0, &state([1.5, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::LeftWorkspace);
+        assert_eq!(s.output().outcome, TaskOutcome::LeftWorkspace);
 
         let mut s = TaskSequencer::new(TaskParams { time_limit_s: 1.0, ..Default::default() }).unwrap();
         s.update(10.0, &state([0.7, 0.0, 0.485]));
         s.update(11.001, &state([0.7, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::TimeLimit);
+        assert_eq!(s.output().outcome, TaskOutcome::TimeLimit);
 
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         let mut x = state([0.7, 0.0, 0.485]);
         x[12] = f64::NAN;
         s.update(0.0, &x);
-        assert_eq!(s.output().outcome, Outcome::BadState);
+        assert_eq!(s.output().outcome, TaskOutcome::BadState);
     }
 
     #[test]
@@ -593,18 +575,18 @@ mod tests {
         assert!(!s.output().reached_at_s[1].is_nan());
         // 19 cm away during the hold (a wobble): still held.
         s.update(1.0, &state([0.45 + 0.19 * 0.6, 0.0, 0.59 - 0.19 * 0.8]));
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         // The tray slid off the palm back onto the supports, within 5 cm of the third target:
         // without the hold check the sequencer would give target 3 at 3.8 s and succeed at once.
         s.update(1.5, &state([0.68, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::TrayLost);
+        assert_eq!(s.output().outcome, TaskOutcome::TrayLost);
         s.update(3.8, &state([0.68, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::TrayLost, "the outcome is final");
+        assert_eq!(s.output().outcome, TaskOutcome::TrayLost, "the outcome is final");
         assert_eq!(s.output().phase, 1);
         // Straying before a target is reached is not a loss (the drag starts 25 cm away).
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         s.update(0.0, &state([0.7, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
     }
 
     /// EE at `p_ee`, tray at `p_tray`.
@@ -639,7 +621,7 @@ mod tests {
         assert_eq!(s.output().phase, 0, "dwell restarted at 0.85 s");
         s.update(0.951, &under);
         assert_eq!(s.output().phase, 1);
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.60], "the lift");
     }
 
@@ -660,12 +642,12 @@ mod tests {
         let x = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]);
         s.update(0.0, &x);
         s.update(1.5, &x); // idle 0.5 s + timeout 1 s: not yet past
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         s.update(1.501, &x);
-        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray);
+        assert_eq!(s.output().outcome, TaskOutcome::PalmNotUnderTray);
         assert_eq!(s.output().phase, 0, "never lifted");
         s.update(2.0, &state_with_ee([0.45, 0.0, 0.47], [0.45, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray, "the outcome is final");
+        assert_eq!(s.output().outcome, TaskOutcome::PalmNotUnderTray, "the outcome is final");
         // Without the gate the same states lift at the idle time's end.
         let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
         s.update(0.0, &x);
@@ -684,14 +666,14 @@ mod tests {
         s.update(0.0, &off);
         s.update(1.501, &off); // the gate times out: retry 1 of 1
         let o = *s.output();
-        assert_eq!((o.outcome, o.retries, o.retrying, o.phase), (Outcome::Running, 1, true, 0));
+        assert_eq!((o.outcome, o.retries, o.retrying, o.phase), (TaskOutcome::Running, 1, true, 0));
         assert!(o.reached_at_s[0].is_nan(), "target 1 is pursued again");
         assert_eq!(o.x_des[7..10], [0.7, 0.0, 0.485], "the tray goes back onto the supports");
         assert_eq!(o.x_des[0..3], [0.6, 0.0, 0.47]);
         // Far from target 1 during the retry: not a lost tray.
         let back = state_with_ee([0.6, 0.0, 0.47], [0.69, 0.0, 0.485]);
         s.update(2.0, &back);
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         s.update(2.49, &back);
         assert!(s.output().retrying, "0.5 s idle on the supports");
         s.update(2.5, &back);
@@ -715,7 +697,7 @@ mod tests {
         s.update(2.5, &back);
         s.update(3.0, &off);
         s.update(4.501, &off);
-        assert_eq!(s.output().outcome, Outcome::PalmNotUnderTray);
+        assert_eq!(s.output().outcome, TaskOutcome::PalmNotUnderTray);
         assert_eq!(s.output().retries, 1);
     }
 
@@ -784,12 +766,12 @@ mod tests {
         let mut s = cycles(2);
         let t = walk_cycle(&mut s, 0.0);
         let o = *s.output();
-        assert_eq!((o.cycle, o.phase, o.cycles_done, o.outcome), (1, 0, 1, Outcome::Running));
+        assert_eq!((o.cycle, o.phase, o.cycles_done, o.outcome), (1, 0, 1, TaskOutcome::Running));
         assert!(o.reached_at_s.iter().all(|r| r.is_nan()), "a new cycle clears its reached times");
         assert_eq!(o.x_des[7..10], [0.45, 0.0, 0.485], "T1 again");
         let t = walk_cycle(&mut s, t + 0.001);
         let o = *s.output();
-        assert_eq!((o.cycles_done, o.outcome, o.finished), (2, Outcome::Success, false));
+        assert_eq!((o.cycles_done, o.outcome, o.finished), (2, TaskOutcome::Success, false));
         assert_eq!(o.succeeded_at_s, t);
         // The final target is held for settle_s, then the run finishes.
         s.update(t + 0.999, &state([0.69, 0.0, 0.485]));
@@ -797,7 +779,7 @@ mod tests {
         assert_eq!(s.output().x_des[7..10], [0.7, 0.0, 0.485]);
         s.update(t + 1.0, &state([0.69, 0.0, 0.485]));
         assert!(s.output().finished);
-        assert_eq!(s.output().outcome, Outcome::Success, "settling does not change the task's verdict");
+        assert_eq!(s.output().outcome, TaskOutcome::Success, "settling does not change the task's verdict");
     }
 
     #[test]
@@ -829,12 +811,12 @@ mod tests {
         s.update(6.0, &off);
         s.update(7.501, &off);
         assert_eq!((s.output().retrying, s.output().retries), (true, 2), "a fresh retry budget");
-        assert_eq!(s.output().outcome, Outcome::Running, "7.5 s into the run, 1.6 s into cycle 2");
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "7.5 s into the run, 1.6 s into cycle 2");
         // Cycle 2 runs out of its own time.
         s.update(11.8, &state([0.69, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         s.update(11.95, &state([0.69, 0.0, 0.485]));
-        assert_eq!(s.output().outcome, Outcome::TimeLimit);
+        assert_eq!(s.output().outcome, TaskOutcome::TimeLimit);
         assert!(s.output().finished, "a failure finishes at once");
     }
 
@@ -850,14 +832,14 @@ mod tests {
             x
         };
         s.update(0.0, &turned(45.0));
-        assert_eq!(s.output().outcome, Outcome::Running, "in position, 45 deg off");
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "in position, 45 deg off");
         // The angular velocity target turns the tray back: -45 deg about z.
         let w = Vector3::from_column_slice(&s.output().x_des[13..16]);
         assert!((w - Vector3::new(0.0, 0.0, -45f64.to_radians())).norm() < 1e-12, "{w}");
         s.update(0.1, &turned(10.5));
-        assert_eq!(s.output().outcome, Outcome::Running);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
         s.update(0.2, &turned(-9.5));
-        assert_eq!((s.output().outcome, s.output().finished), (Outcome::Success, true));
+        assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::Success, true));
         // A turned target: q_des in x_des, the error measured from it, wrapped across +-180.
         let t = TargetSpec { yaw_deg: Some(175.0), ..target };
         let s = TaskSequencer::new(TaskParams { targets: vec![t], ..Default::default() }).unwrap();

@@ -1,6 +1,6 @@
 //! The `task` operator: LCS state in; the C3 target and the task status out.
 
-use crate::{Outcome, TaskParams, TaskSequencer};
+use crate::{TaskParams, TaskSequencer};
 use palmflow_messages::{LcsState, TASK_MAX_TARGETS, Target, TaskOutcome, TaskStatus};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
@@ -93,17 +93,8 @@ impl Operator for TaskOp {
         s.retries = out.retries;
         s.retrying = out.retrying;
         s.done = out.finished;
-        s.success = out.outcome == Outcome::Success;
-        s.outcome = match out.outcome {
-            Outcome::Running => TaskOutcome::Running,
-            Outcome::Success => TaskOutcome::Success,
-            Outcome::TrayFell => TaskOutcome::TrayFell,
-            Outcome::LeftWorkspace => TaskOutcome::LeftWorkspace,
-            Outcome::TimeLimit => TaskOutcome::TimeLimit,
-            Outcome::TrayLost => TaskOutcome::TrayLost,
-            Outcome::PalmNotUnderTray => TaskOutcome::PalmNotUnderTray,
-            Outcome::BadState => TaskOutcome::BadState,
-        };
+        s.success = out.outcome == TaskOutcome::Success;
+        s.outcome = out.outcome;
         Ok(())
     }
 }

@@ -2,7 +2,7 @@
 //! C3 + trajectory + OSC at 1 kHz, no runtime): the task succeeds, every target is reached, runs
 //! are reproducible, and a small robustness sweep passes.
 
-use palmflow_task::Outcome;
+use palmflow_task::TaskOutcome;
 use palmflow_task::closed_loop::{ClosedLoopConfig, PoseNoise, robustness_sweep, run};
 
 fn paper() -> ClosedLoopConfig {
@@ -14,7 +14,7 @@ fn tray_retrieval_succeeds_and_reaches_every_target() {
     let cfg = paper();
     let (s, _) = run(&cfg).unwrap();
     eprintln!("tray retrieval: {s}");
-    assert_eq!(s.run.outcome, Outcome::Success, "{s}");
+    assert_eq!(s.run.outcome, TaskOutcome::Success, "{s}");
     let t: Vec<f64> = s.run.reached_at_s.iter().map(|r| r.expect("every target reached")).collect();
     assert_eq!(t.len(), 3);
     // In order, with the idle times of the task between them (0.5 s, 3 s).

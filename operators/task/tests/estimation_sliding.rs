@@ -11,7 +11,7 @@
 //! The bounds below separate the two, so a filter that lost its velocity (or stopped
 //! compensating the latency) fails them.
 
-use palmflow_task::Outcome;
+use palmflow_task::TaskOutcome;
 use palmflow_task::closed_loop::{ClosedLoop, ClosedLoopConfig, sweep_config};
 
 /// The tray counts as sliding above this ground-truth speed, m/s.
@@ -69,7 +69,7 @@ fn sliding_errors(cfg: &ClosedLoopConfig) -> SlidingErrors {
         let (pose, v_true) = cl.tray_truth();
         let p_true = pose.translation.vector;
         p_truth.push(p_true);
-        assert_eq!(cl.tick(), Outcome::Running, "the first phase ends in neither success nor failure");
+        assert_eq!(cl.tick(), TaskOutcome::Running, "the first phase ends in neither success nor failure");
         let speed = v_true.norm();
         max_speed = max_speed.max(speed);
         if speed > SLIDING_M_PER_S {
