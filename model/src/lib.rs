@@ -68,7 +68,6 @@ pub mod aba;
 pub mod crba;
 pub mod data;
 pub mod error;
-pub mod eval;
 pub mod kinematics;
 pub mod model;
 pub mod rnea;

@@ -12,14 +12,13 @@ use palmflow_runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Which robot the operator talks to.
+/// Which robot the operator talks to (the `libfranka` backend for the real robot is not built
+/// yet: a graph naming it is rejected at load with the list of backends).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// The `sim` operator of the same graph.
     Sim,
-    /// A real Franka through libfranka (not available in this build).
-    Libfranka,
 }
 
 /// Parameters of the `franka_io` operator.
@@ -43,12 +42,6 @@ impl Params for FrankaIoParams {
         if let Err(e) = self.limits.validate() {
             check.require(false, "limits", &e.to_string(), "(see message)");
         }
-        check.require(
-            self.backend == Backend::Sim,
-            "backend",
-            "only `sim` is built; the libfranka backend needs the real-robot build",
-            "libfranka",
-        );
     }
 }
 

@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+mod eval;
+
 /// Evaluates M, nle, g, RNEA, ABA, frame poses and Jacobians for every case of IN.json.
 #[derive(Parser, Debug)]
 #[command(name = "palmflow model eval")]
@@ -37,7 +39,7 @@ pub fn dispatch(args: &[String]) -> Option<ExitCode> {
             return Some(if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS });
         }
     };
-    Some(match palmflow_model::eval::run(&parsed.urdf, &parsed.cases, &parsed.out) {
+    Some(match eval::run(&parsed.urdf, &parsed.cases, &parsed.out) {
         Ok(()) => {
             println!("wrote {}", parsed.out.display());
             ExitCode::SUCCESS
