@@ -23,7 +23,7 @@ pub use franka_status::FrankaStatus;
 pub use image::Image;
 pub use joint_state::{JointState, N_JOINTS};
 pub use joint_torque::JointTorque;
-pub use lcs_state::{LCS_STATE_DIM, LcsState};
+pub use lcs_state::{LCS_STATE_DIM, LcsParts, LcsState, lcs};
 pub use loop_diagnostics::LoopDiagnostics;
 pub use osc_diagnostics::OscDiagnostics;
 pub use sim_ground_truth::{SIM_MAX_CONTACTS, SimBody, SimContact, SimGroundTruth};

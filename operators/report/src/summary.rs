@@ -12,7 +12,7 @@
 use std::collections::VecDeque;
 
 use palmflow_messages::{
-    C3Diagnostics, FrankaStatus, LcsState, SIM_MAX_CONTACTS, SimBody, SimGroundTruth, Target, TaskStatus,
+    C3Diagnostics, FrankaStatus, LcsParts, LcsState, SIM_MAX_CONTACTS, SimBody, SimGroundTruth, Target, TaskStatus,
 };
 use palmflow_runtime::launch::UnitSummary;
 use palmflow_runtime::{ParamCheck, Params, RunEnd};
@@ -473,9 +473,10 @@ impl RunLog {
     pub fn on_state(&mut self, s: &LcsState) {
         self.saw(s.stamp_ns);
         let x = &s.x;
-        self.p_ee.push(s.stamp_ns, [x[0], x[1], x[2]]);
-        self.p_tray_est.push(s.stamp_ns, [x[7], x[8], x[9]]);
-        if let Some((t, est, tru)) = self.pairer.push_a(s.stamp_ns, [x[7], x[8], x[9], x[16], x[17], x[18]]) {
+        let ([px, py, pz], [vx, vy, vz]) = (x.p_tray(), x.v_tray());
+        self.p_ee.push(s.stamp_ns, x.p_ee());
+        self.p_tray_est.push(s.stamp_ns, [px, py, pz]);
+        if let Some((t, est, tru)) = self.pairer.push_a(s.stamp_ns, [px, py, pz, vx, vy, vz]) {
             self.on_pair(t, &est, &tru);
         }
     }

@@ -38,6 +38,7 @@ pub mod closed_loop;
 pub mod operator;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use palmflow_messages::LcsParts;
 /// How a run ends: the status message's enum, one type from the sequencer to the wire.
 pub use palmflow_messages::TaskOutcome;
 use serde::{Deserialize, Serialize};
@@ -67,6 +68,12 @@ impl TargetSpec {
     pub fn orientation(&self) -> UnitQuaternion<f64> {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_deg.unwrap_or(0.0).to_radians())
     }
+}
+
+/// The tray orientation of an LCS state.
+fn quaternion(x: &[f64; 19]) -> UnitQuaternion<f64> {
+    let [w, i, j, k] = x.q_tray_wxyz();
+    UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k))
 }
 
 /// Yaw of `q` (rotation about world z of its x axis projected on the ground plane), rad.
@@ -365,8 +372,8 @@ impl TaskSequencer {
         if self.out.outcome == TaskOutcome::Success {
             // Settling: the final target stays; its angular velocity target follows the tray.
             self.out.finished = t_s - self.out.succeeded_at_s >= self.params.settle_s;
-            if x[3..7].iter().all(|v| v.is_finite()) {
-                let q_tray = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+            if x.q_tray_wxyz().iter().all(|v| v.is_finite()) {
+                let q_tray = quaternion(x);
                 let last = self.params.targets[self.params.targets.len() - 1];
                 self.write_target(&last, &q_tray);
             }
@@ -382,8 +389,8 @@ impl TaskSequencer {
             self.out.finished = true;
             return &self.out;
         }
-        let p_tray = Vector3::new(x[7], x[8], x[9]);
-        let q_tray = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+        let p_tray = Vector3::from(x.p_tray());
+        let q_tray = quaternion(x);
         let n = self.params.targets.len();
         if self.out.retrying {
             self.advance_retry(t_s, &p_tray);
@@ -449,7 +456,7 @@ impl TaskSequencer {
             return;
         };
         // The dwell may run during the idle time: a palm already under the tray adds no wait.
-        let offset_m = (p_tray - Vector3::new(x[0], x[1], x[2])).xy().norm();
+        let offset_m = (p_tray - Vector3::from(x.p_ee())).xy().norm();
         let since_s = if offset_m <= g.max_offset_m {
             *self.under_since_s.get_or_insert(t_s)
         } else {
@@ -491,12 +498,11 @@ impl TaskSequencer {
         let q_des = spec.orientation();
         let x = &mut self.out.x_des;
         *x = [0.0; 19];
-        x[0..3].copy_from_slice(&spec.ee);
-        x[3..7].copy_from_slice(&[q_des.w, q_des.i, q_des.j, q_des.k]);
-        x[7..10].copy_from_slice(&spec.tray);
+        x.set_p_ee(spec.ee);
+        x.set_q_tray_wxyz([q_des.w, q_des.i, q_des.j, q_des.k]);
+        x.set_p_tray(spec.tray);
         // Desired tray angular velocity: the orientation error log(q_des * q_tray^-1), world frame.
-        let w = (q_des * q_tray.inverse()).scaled_axis();
-        x[13..16].copy_from_slice(w.as_slice());
+        x.set_w_tray((q_des * q_tray.inverse()).scaled_axis().into());
     }
 }
 

@@ -1,6 +1,7 @@
 //! From C3 plans to a continuous EE command: solve-time shift, jump-free switching, expiry hold.
 
 use crate::hermite::{EE_TRAJECTORY_MAX_KNOTS as MAX_KNOTS, EeSample, EeTrajectory};
+use palmflow_messages::LcsParts;
 
 /// Parameters of the [`TrajectoryGenerator`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -176,12 +177,12 @@ impl TrajectoryGenerator {
                 continue;
             }
             // check_plan bounds the knot count, so the trajectory cannot overflow.
-            let _ = self.traj.push(t, [x[0], x[1], x[2]], [x[10], x[11], x[12]], self.env_force(*u));
+            let _ = self.traj.push(t, x.p_ee(), x.v_ee(), self.env_force(*u));
         }
         if self.traj.n == 0 {
             // No command yet and every knot is already in the past: start at the plan's last knot.
             let (x, u) = (plan.x[plan.x.len() - 1], plan.u[plan.u.len() - 1]);
-            let _ = self.traj.push(t_now_s, [x[0], x[1], x[2]], [0.0; 3], self.env_force(u));
+            let _ = self.traj.push(t_now_s, x.p_ee(), [0.0; 3], self.env_force(u));
         }
         self.plan_state_time_s = plan.t_state_s;
         self.mode = TrajectoryMode::Tracking;

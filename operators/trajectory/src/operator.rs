@@ -1,7 +1,7 @@
 //! The `trajectory` operator: C3 plans in, the EE trajectory for the OSC out (control loop).
 
 use crate::{EeTrajectory, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
-use palmflow_messages::{C3Plan, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory as EeTrajectoryMsg, LcsState};
+use palmflow_messages::{C3Plan, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory as EeTrajectoryMsg, LcsParts, LcsState};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };
@@ -79,7 +79,7 @@ impl Operator for TrajectoryOp {
         let now_ns = io.now_ns();
         let now = secs(now_ns);
         let Some(state) = io.read(&self.state) else { return Ok(()) };
-        let p_ee = [state.x[0], state.x[1], state.x[2]];
+        let p_ee = state.x.p_ee();
         if let Some(plan) = io.read_fresh(&self.plan) {
             // C3 stamps knot 0 at `t_state + tau_bar` (its own filtered solve time, which its
             // latency compensation also uses), so the knots are already shifted: no second shift.
