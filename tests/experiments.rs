@@ -130,18 +130,19 @@ fn payloads_put_objects_on_the_tray_and_model_the_stacked_trays() {
 fn perturbation_pushes_the_tray_during_the_lift_and_the_place() {
     let (_, j) = experiment("perturbation", &["--runs", "1", "--levels", "1"]);
     let arms = check_arms(&j, 1);
-    assert_eq!(arms.len(), 2, "one level for the lift, one for the place");
+    assert_eq!(arms.len(), 3, "the unpushed runs, one level for the lift, one for the place");
+    assert_eq!(arms[0]["name"], "no push");
     let headline = j["sections"][0]["headline"].as_str().unwrap();
     assert!(headline.contains("during the lift") && headline.contains("during the place"), "{headline}");
     // The push really acted in the run (the simulator reports it): 0.2 N s along +y.
-    let dir = Path::new(arms[0]["runs"][0]["run_dir"].as_str().unwrap());
+    let dir = Path::new(arms[1]["runs"][0]["run_dir"].as_str().unwrap());
     let s: Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
     let push = &s["operators"]["sim"]["pushes"][0]["applied"];
     if !push.is_null() {
         let impulse: Vec<f64> = push["impulse_n_s"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert!((impulse[1] - 0.2).abs() < 1e-9 && impulse[0] == 0.0, "{push}");
     } else {
-        assert_eq!(arms[0]["runs"][0]["success"], false, "a push that never fired: the lift never came");
+        assert_eq!(arms[1]["runs"][0]["success"], false, "a push that never fired: the lift never came");
     }
 }
 

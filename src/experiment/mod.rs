@@ -377,11 +377,18 @@ fn run_arms(name: Name, arms: Vec<Arm>, args: &ExperimentArgs, dir: &Path, offse
 }
 
 /// The perturbation experiment: for the lift and for the place, impulses from the smallest
-/// up, `runs` runs each, until a level with a failure.
+/// up, `runs` seeds each, until a level where some seed ends worse by ground truth (fewer
+/// targets truly reached, or the place lost) than the same seed without a push. The unpushed
+/// runs are an arm of their own, so a push is judged against what the controller does without
+/// it, also while the unpushed task does not yet succeed.
 fn perturbation(graph: &Path, args: &ExperimentArgs, dir: &Path) -> Result<Section, String> {
     let g = graph_yaml(graph)?;
     let sim = operator_of(&g, "sim", graph)?;
     let levels = args.levels.unwrap_or(IMPULSES_NS.len()).clamp(1, IMPULSES_NS.len());
+    let paper = "recovers from modest manual pushes (not quantified)";
+    let baseline = Arm { name: "no push".into(), graph: graph.to_path_buf(), set: vec![], paper: paper.into() };
+    let base = run_arms(Name::Perturbation, vec![baseline], args, dir, true)?.arms.remove(0);
+    let score_of = |seed: u64| base.runs.iter().find(|r| r.seed == seed).map(RunResult::truth_score);
     let mut arms = Vec::new();
     let mut lines = Vec::new();
     // During the lift: 0.2 s after the 0.5 s idle at T1; during the place: 0.3 s after the 3 s
@@ -396,22 +403,23 @@ fn perturbation(graph: &Path, args: &ExperimentArgs, dir: &Path) -> Result<Secti
                 set: vec![format!(
                     "{sim}.pushes=[{{after_target: {after_target}, delay_s: {delay_s}, force_n: [0.0, {force}, 0.0], duration_s: {PUSH_S}}}]"
                 )],
-                paper: "recovers from modest manual pushes (not quantified)".into(),
+                paper: paper.into(),
             };
-            let section = run_arms(Name::Perturbation, vec![arm], args, dir, true)?;
-            let a = section.arms.into_iter().next().expect("one arm");
-            let all_ok = a.rate.successes == a.rate.runs;
+            let a = run_arms(Name::Perturbation, vec![arm], args, dir, true)?.arms.remove(0);
+            let no_worse = a.runs.iter().all(|r| score_of(r.seed).is_none_or(|b| r.truth_score() >= b));
             arms.push(a);
-            if !all_ok {
+            if !no_worse {
                 break;
             }
             recovered = Some(impulse);
         }
         lines.push(format!(
-            "during the {phase}: largest impulse recovered in every run {}",
-            recovered.map_or("none (the smallest already failed)".to_string(), |i| format!("{i:.1} N s"))
+            "during the {phase}: largest impulse after which every seed ended as well as without the push (ground truth) {}",
+            recovered.map_or("none (the smallest already did worse)".to_string(), |i| format!("{i:.1} N s"))
         ));
     }
+    lines.push(format!("without a push: {}", base.rate));
+    arms.insert(0, base);
     Ok(Section { name: Name::Perturbation, arms, headline: lines.join("; ") })
 }
 

@@ -46,6 +46,10 @@ pub struct RunResult {
     pub true_distance_at_declaration_m: Vec<Option<f64>>,
     /// Closest the true tray came to each target, m.
     pub min_true_distance_m: Vec<f64>,
+    /// Targets (all cycles) the true tray reached.
+    pub targets_truly_reached: usize,
+    /// The place was completed (ground truth).
+    pub place_completed: bool,
     /// True distance to the final target at the end of the run, m.
     pub end_distance_m: Option<f64>,
     /// Start to the place completed, s; and the same without the dwells.
@@ -58,6 +62,11 @@ pub struct RunResult {
 }
 
 impl RunResult {
+    /// How far the run got by ground truth: targets truly reached, then the place.
+    pub fn truth_score(&self) -> (usize, bool) {
+        (self.targets_truly_reached, self.place_completed)
+    }
+
     fn failed(spec: &RunSpec, why: String) -> RunResult {
         RunResult {
             arm: spec.arm.clone(),
@@ -71,6 +80,8 @@ impl RunResult {
             disagreements: vec![],
             true_distance_at_declaration_m: vec![],
             min_true_distance_m: vec![],
+            targets_truly_reached: 0,
+            place_completed: false,
             end_distance_m: None,
             completion_s: None,
             completion_without_dwells_s: None,
@@ -115,6 +126,8 @@ impl RunResult {
                 .map(|t| t["true_distance_at_declaration_m"].as_f64())
                 .collect(),
             min_true_distance_m: targets.iter().filter_map(|t| t["min_true_distance_m"].as_f64()).collect(),
+            targets_truly_reached: targets.iter().filter(|t| t["truly_reached_s"].is_f64()).count(),
+            place_completed: g["place"]["completed"] == true,
             end_distance_m: g["place"]["end_distance_m"].as_f64(),
             completion_s: g["completion_s"].as_f64(),
             completion_without_dwells_s: g["completion_without_dwells_s"].as_f64(),
