@@ -57,6 +57,9 @@ pub struct ExperimentArgs {
     /// Graph file of the wall rotation task.
     #[arg(long, default_value = "graphs/wall.yaml")]
     pub wall_graph: PathBuf,
+    /// The payloads of the payload experiment (`mug`, `sugar_box`).
+    #[arg(long, default_value = "models/payloads.yaml")]
+    pub payloads: PathBuf,
     /// Runs per arm (the paper: 10 trials per ablation arm).
     #[arg(long, default_value_t = 10)]
     pub runs: u64,
@@ -162,9 +165,9 @@ fn offset_of(seed: u64, bound: f64) -> [f64; 3] {
     [dx * bound, dy * bound, 0.0]
 }
 
-/// The graph file as YAML data (to find operator names by kind and read their parameters).
-fn graph_yaml(path: &Path) -> Result<serde_json::Value, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read the graph {}: {e}", path.display()))?;
+/// A YAML file as data (a graph: to find operator names by kind and read their parameters).
+fn read_yaml(path: &Path) -> Result<serde_json::Value, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     serde_saphyr::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -180,7 +183,7 @@ fn operator_of(graph: &serde_json::Value, kind: &str, file: &Path) -> Result<Str
 /// The overrides that switch off the OSC's EE force objective (the base controller and every
 /// step of its gain schedule).
 fn force_off(graph_file: &Path) -> Result<Vec<String>, String> {
-    let g = graph_yaml(graph_file)?;
+    let g = read_yaml(graph_file)?;
     let osc = operator_of(&g, "osc", graph_file)?;
     let mut set = vec![format!("{osc}.controller.force.enabled=false")];
     if let Some(steps) = g["operators"][&osc]["params"]["schedule"].as_array().filter(|s| !s.is_empty()) {
@@ -197,11 +200,10 @@ fn force_off(graph_file: &Path) -> Result<Vec<String>, String> {
     Ok(set)
 }
 
-/// A payload of `models/payloads.yaml` placed at a seeded spot within `radius_m` of the tray's
+/// A payload of `file` (`models/payloads.yaml`) placed at a seeded spot within `radius_m` of the tray's
 /// centre (the paper: "at an arbitrary position", clear of the AprilTags), as YAML for `--set`.
-fn payload_at(name: &str, seed: u64, radius_m: f64) -> Result<String, String> {
-    let file = Path::new("models/payloads.yaml");
-    let all = graph_yaml(file)?;
+fn payload_at(file: &Path, name: &str, seed: u64, radius_m: f64) -> Result<String, String> {
+    let all = read_yaml(file)?;
     let found = match &all {
         serde_json::Value::Array(list) => list.iter().find(|p| p["name"] == name).cloned(),
         serde_json::Value::Object(map) => map
@@ -244,7 +246,7 @@ fn arms(name: Name, graph: &Path, args: &ExperimentArgs) -> Result<Vec<Arm>, Str
         set,
         paper: paper.into(),
     };
-    let g = graph_yaml(graph)?;
+    let g = read_yaml(graph)?;
     Ok(match name {
         Name::Sweep => vec![arm("sweep", vec![], "no counterpart (hardware: 80 % with the full controller)")],
         Name::Ablation => vec![
@@ -287,7 +289,7 @@ fn arms(name: Name, graph: &Path, args: &ExperimentArgs) -> Result<Vec<Arm>, Str
 /// The specs of an arm's runs: the seeded variations plus the arm's and the command line's
 /// overrides.
 fn specs(arm: &Arm, args: &ExperimentArgs, dir: &Path, seeded_offsets: bool) -> Result<Vec<RunSpec>, String> {
-    let g = graph_yaml(&arm.graph)?;
+    let g = read_yaml(&arm.graph)?;
     let sim = operator_of(&g, "sim", &arm.graph)?;
     let task = operator_of(&g, "task", &arm.graph)?;
     let slug: String = arm.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
@@ -304,7 +306,7 @@ fn specs(arm: &Arm, args: &ExperimentArgs, dir: &Path, seeded_offsets: bool) -> 
             for s in &arm.set {
                 // `payloads=@name`: the named payload at this seed's spot.
                 match s.split_once("=@") {
-                    Some((lhs, name)) => set.push(format!("{lhs}={}", payload_at(name, seed, 0.08)?)),
+                    Some((lhs, name)) => set.push(format!("{lhs}={}", payload_at(&args.payloads, name, seed, 0.08)?)),
                     None => set.push(s.clone()),
                 }
             }
@@ -382,7 +384,7 @@ fn run_arms(name: Name, arms: Vec<Arm>, args: &ExperimentArgs, dir: &Path, offse
 /// runs are an arm of their own, so a push is judged against what the controller does without
 /// it, also while the unpushed task does not yet succeed.
 fn perturbation(graph: &Path, args: &ExperimentArgs, dir: &Path) -> Result<Section, String> {
-    let g = graph_yaml(graph)?;
+    let g = read_yaml(graph)?;
     let sim = operator_of(&g, "sim", graph)?;
     let levels = args.levels.unwrap_or(IMPULSES_NS.len()).clamp(1, IMPULSES_NS.len());
     let paper = "recovers from modest manual pushes (not quantified)";
@@ -426,7 +428,7 @@ fn perturbation(graph: &Path, args: &ExperimentArgs, dir: &Path) -> Result<Secti
 /// The wall rotation: the tray turned +45 and -45 degrees about z, one target.
 fn wall(args: &ExperimentArgs, dir: &Path) -> Result<Section, String> {
     let graph = &args.wall_graph;
-    let g = graph_yaml(graph)?;
+    let g = read_yaml(graph)?;
     let sim = operator_of(&g, "sim", graph)?;
     // The paper's initial quaternion [0.925, 0, 0, 0.38] is 44.67 degrees about z; the -45
     // degree case mirrors it. The scene's own orientation is replaced.
