@@ -7,7 +7,7 @@
 #  - the tray velocity of C3's state is zero, as in the authors' code, which never estimated it
 #    and published zeros (3.9; zero_object_velocity);
 #  - the C3+ slack weights (eta) are not in the paper (it used the MIQP); they default to lambda's.
-# Pinned by palmflow-c3's tests (tests/params.rs). The closed-loop graphs use c3_tray_tuned.yaml.
+# Pinned by palmflow-c3's tests (tests/params.rs). graphs/paper.yaml uses it; graph.yaml uses c3_tray_tuned.yaml.
 scene: supports
 N: 5
 dt: 0.075

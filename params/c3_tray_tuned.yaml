@@ -1,15 +1,16 @@
 # C3 parameters of the tray retrieval task, TUNED for palmflow-sim (crate palmflow-c3, struct
-# C3Params). This is params/c3_tray.yaml (the paper's Table III, kept verbatim there and pinned by
-# palmflow-c3's tests) with the two deviations marked below; the closed-loop harness of
-# palmflow-task uses this file and succeeds with it (see operators/task/src/closed_loop.rs).
+# C3Params), used by graph.yaml. This is params/c3_tray.yaml (the paper's Table III, kept
+# verbatim there and pinned by palmflow-c3's tests) with the C3+ projection instead of the exact
+# MIQP, the tray velocity kept in C3's initial state, and the two deviations marked below. With it
+# the task declares all three targets in 20 of 20 seeded runs; by ground truth the place is
+# completed in 1 of 20 (README, Experiments).
 # Source of the rest: paper Table III ("Full C3 parameters used across all tray retrieval experiments"),
 # completed from c3-dairlib-notes.md 3.3 where the table is silent:
 #  - G and U velocity entries are 10x smaller than the position entries (0.01), as in the authors' YAML;
 #  - rho is the authors' rho_scale (G <- rho G after every ADMM iteration);
 #  - the C3+ slack weights (eta) are not in the paper (it used the MIQP); they default to lambda's.
-# Two deliberate deviations from Table III, found in closed loop against palmflow-sim
-# (operators/task closed-loop harness, `cargo test -p palmflow-task`; they go with the OSC's soft
-# lateral gains of palmflow_task::closed_loop::tray_osc_params), each marked below:
+# Two deliberate deviations from Table III, found in closed loop against palmflow-sim (they go
+# with graph.yaml's soft lateral OSC gains), each marked below:
 #  - Q_v tray linear velocity 50 (Table III: 5);
 #  - q_ee_min x 0.35 (Table III: 0.4).
 scene: supports
@@ -25,7 +26,7 @@ Q_q: [150, 150, 150, 0, 1, 1, 0, 15000, 15000, 15000]
 # swings while it balances the tray on the palm during the 3 s hold at the second target
 # (+-4 cm tray oscillation; 1 of 10 seeded sweep runs holds the tray); 50 damps them (+-1.5 cm;
 # 8 of 10 hold it; 16 of sweep seeds 1-30). The runs that lose the tray start the lift with the
-# palm 7 cm or more from the tray's centre (see operators/task/src/closed_loop.rs). No single
+# palm 7 cm or more from the tray's centre (the task's palm gate, operators/task). No single
 # change tried here (Q_q EE/tray tilt, Q_v tray/angular, R, G/U lambda, q_ee_min x, u limits,
 # N, dt, rho, ADMM iterations, MIQP projection, mu, latency max_accel) held the tray in more
 # than 8 of seeds 1-10; the best over seeds 1-30 were within one run of 16.

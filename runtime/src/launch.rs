@@ -751,4 +751,19 @@ impl Harness {
         u.activate(t_ns, false)?;
         Ok(())
     }
+
+    /// The end-of-run report of operator `name` so far (its [`crate::Operator::report`] with no
+    /// run folder); None for an unknown operator or one that reports nothing.
+    pub fn report(&mut self, name: &str) -> Option<serde_json::Value> {
+        let run = crate::operator::RunEnd {
+            graph: &self.prep.graph_name,
+            machine: &self.prep.machine,
+            run_dir: None,
+            wall_s: 0.0,
+            units: &[],
+            error: None,
+        };
+        let m = self.prep.units.iter_mut().flat_map(|u| u.members.iter_mut()).find(|m| m.io.operator == name)?;
+        m.op.report(&run)
+    }
 }

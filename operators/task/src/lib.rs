@@ -32,8 +32,6 @@
 //! section 3.8), and the task outcome: success once the last target is reached, failure if the
 //! tray falls, leaves the workspace, is lost from a reached target, or a cycle runs out of time.
 
-#[cfg(feature = "closed-loop")]
-pub mod closed_loop;
 #[cfg(feature = "operator")]
 pub mod operator;
 
@@ -102,9 +100,9 @@ pub struct TaskParams {
     /// Yaw error that counts as reached for a target with a `yaw_deg`, degrees. Default 10.
     pub yaw_threshold_deg: f64,
     /// Once a target is reached, the tray must stay within this distance of it until the next
-    /// target is given (its idle time), m; farther is [`TaskOutcome::TrayLost`]. Default 0.2 (the
-    /// closed-loop harness measures at most 0.14 in runs that hold the tray, with the filtered
-    /// 10 Hz pose, and 0.25-0.40 when the tray slides off the palm).
+    /// target is given (its idle time), m; farther is [`TaskOutcome::TrayLost`]. Default 0.2
+    /// (measured: at most 0.14 in runs that hold the tray, with the filtered 10 Hz pose, and
+    /// 0.25-0.40 when the tray slides off the palm).
     pub hold_radius_m: f64,
     /// A cycle that has not succeeded this long after it started fails, s. Default 20.
     pub time_limit_s: f64,
@@ -150,7 +148,7 @@ impl Default for TaskParams {
 /// the idle time, the run ends with [`TaskOutcome::PalmNotUnderTray`], the tray still resting on
 /// the supports and the palm.
 ///
-/// Why (measured with the closed-loop harness, `crate::closed_loop`): a lift that starts with
+/// Why (measured in closed loop over sweep seeds 1-30): a lift that starts with
 /// the tray's centre 7 cm or more from the palm's (radius 7.25 cm) tips the tray over the rim
 /// and drops it back onto the supports; up to 6 cm it is lifted flat. Waiting does not move the
 /// palm under the tray: once the tray rests on the palm and the supports' ends, it rides along
