@@ -101,7 +101,6 @@ pub struct TrajectoryGenerator {
     has_hold: bool,
     plan_state_time_s: f64,
     filtered_solve_s: Option<f64>,
-    plans_accepted: u64,
     plans_rejected: u64,
 }
 
@@ -118,7 +117,6 @@ impl TrajectoryGenerator {
             has_hold: false,
             plan_state_time_s: f64::NEG_INFINITY,
             filtered_solve_s: None,
-            plans_accepted: 0,
             plans_rejected: 0,
         })
     }
@@ -130,10 +128,6 @@ impl TrajectoryGenerator {
     /// Filtered solve time used for the knot shift, s (0 before the first plan).
     pub fn filtered_solve_time_s(&self) -> f64 {
         self.filtered_solve_s.unwrap_or(0.0)
-    }
-
-    pub fn plans_accepted(&self) -> u64 {
-        self.plans_accepted
     }
 
     pub fn plans_rejected(&self) -> u64 {
@@ -186,7 +180,6 @@ impl TrajectoryGenerator {
         }
         self.plan_state_time_s = plan.t_state_s;
         self.mode = TrajectoryMode::Tracking;
-        self.plans_accepted += 1;
         Ok(())
     }
 
