@@ -40,6 +40,7 @@ pub mod error;
 pub mod geometry;
 pub mod lcs;
 pub mod linalg;
+mod miqp;
 pub mod object;
 #[cfg(feature = "operator")]
 pub mod operator;

@@ -7,13 +7,16 @@
 //! - [`c3plus_project`]: C3+ (1.4 c), closed form per pair on `(t_lambda_j, t_eta_j)`.
 //! - [`MiqpProjection`]: the paper's big-M MIQP (1.4 a) with binaries `b_j`
 //!   (`0 <= lambda_j <= M (1 - b_j)`, `0 <= eta_j <= M b_j`) and a box `|delta_i| <= box`, solved
-//!   exactly by depth-first branch-and-bound over the pairs; node relaxations (b in [0, 1], i.e.
-//!   `lambda_j, eta_j >= 0, lambda_j + eta_j <= M` for free pairs) by the exact dual active-set QP.
+//!   exactly by depth-first branch and bound over the pairs. Node relaxations (b in [0, 1], i.e.
+//!   `lambda_j, eta_j >= 0, lambda_j + eta_j <= M` for free pairs) are exact QPs
+//!   (`miqp.rs`: Goldfarb-Idnani in constraint space, warm-started from the parent's
+//!   optimum). The incumbent is seeded by the caller's previous mode. Each child is bounded before
+//!   it is solved by one dual step from its parent's optimum: fixing a side `a' y = b` violated by
+//!   `s` raises the optimum by at least `s^2 / (2 a' H^-1 a)` (H = 2 W); the branching pair is the
+//!   one whose cheaper side raises this bound most, and the cheaper side is explored first.
 
-use nalgebra::{DMatrix, DVector};
-
-use crate::dual_qp::{DualActiveSet, DualProblem, DualStatus};
 use crate::lcs::Lcs;
+use crate::miqp::{ActiveSetRecord, ETA_ZERO, FREE, LAMBDA_ZERO, NodeQp, NodeStatus, Start};
 
 /// C3+ closed-form projection of one pair onto `{lambda, eta >= 0, lambda eta = 0}` with weights
 /// `(w_lambda, w_eta) >= 0`: returns `(lambda, eta)`.
@@ -33,114 +36,8 @@ pub enum MiqpStatus {
     Infeasible,
 }
 
-/// Pair state in a branch-and-bound node.
-const FREE: u8 = 0;
-/// `b_j = 1`: `lambda_j = 0`, `0 <= eta_j <= M`.
-const LAMBDA_ZERO: u8 = 1;
-/// `b_j = 0`: `eta_j = 0`, `0 <= lambda_j <= M`.
-const ETA_ZERO: u8 = 2;
-
-/// The node QP seen by the dual active-set method. Variables `delta = [x (n); lambda (m); u (p)]`.
-/// Constraint ids: `3 j` (lambda_j >= 0 or == 0), `3 j + 1` (eta_j >= 0 or == 0),
-/// `3 j + 2` (upper: lambda_j + eta_j <= M, or the one that is not fixed <= M), then the box
-/// `2 i` (`delta_i >= -box`), `2 i + 1` (`-delta_i >= -box`) from `3 m`.
-struct NodeQp<'a> {
-    k: &'a DMatrix<f64>, // m x nz, [E F H]
-    c: &'a DVector<f64>,
-    winv: &'a [f64], // 1 / (2 W_ii)
-    n: usize,
-    m: usize,
-    big_m: f64,
-    box_bound: f64,
-    state: &'a [u8],
-}
-
-impl NodeQp<'_> {
-    #[inline]
-    fn eta_dot(&self, j: usize, v: &[f64]) -> f64 {
-        let mut s = 0.0;
-        for (i, vi) in v.iter().enumerate() {
-            s += self.k[(j, i)] * vi;
-        }
-        s
-    }
-}
-
-impl DualProblem for NodeQp<'_> {
-    fn num_constraints(&self) -> usize {
-        3 * self.m + 2 * self.winv.len()
-    }
-    fn is_equality(&self, i: usize) -> bool {
-        if i < 3 * self.m {
-            let (j, r) = (i / 3, i % 3);
-            (r == 0 && self.state[j] == LAMBDA_ZERO) || (r == 1 && self.state[j] == ETA_ZERO)
-        } else {
-            false
-        }
-    }
-    fn row_dot(&self, i: usize, v: &[f64]) -> f64 {
-        if i < 3 * self.m {
-            let (j, r) = (i / 3, i % 3);
-            match r {
-                0 => v[self.n + j],
-                1 => self.eta_dot(j, v),
-                _ => match self.state[j] {
-                    FREE => -v[self.n + j] - self.eta_dot(j, v),
-                    LAMBDA_ZERO => -self.eta_dot(j, v),
-                    _ => -v[self.n + j],
-                },
-            }
-        } else {
-            let b = i - 3 * self.m;
-            let s = if b.is_multiple_of(2) { 1.0 } else { -1.0 };
-            s * v[b / 2]
-        }
-    }
-    fn rhs(&self, i: usize) -> f64 {
-        if i < 3 * self.m {
-            let (j, r) = (i / 3, i % 3);
-            match r {
-                0 => 0.0,
-                1 => -self.c[j],
-                _ => match self.state[j] {
-                    FREE | LAMBDA_ZERO => self.c[j] - self.big_m,
-                    _ => -self.big_m,
-                },
-            }
-        } else {
-            -self.box_bound
-        }
-    }
-    fn z_row(&mut self, i: usize, out: &mut [f64]) {
-        out.fill(0.0);
-        if i < 3 * self.m {
-            let (j, r) = (i / 3, i % 3);
-            let lam = self.n + j;
-            match r {
-                0 => out[lam] = self.winv[lam],
-                1 => {
-                    for (t, o) in out.iter_mut().enumerate() {
-                        *o = self.k[(j, t)] * self.winv[t];
-                    }
-                }
-                _ => {
-                    if self.state[j] != ETA_ZERO {
-                        for (t, o) in out.iter_mut().enumerate() {
-                            *o = -self.k[(j, t)] * self.winv[t];
-                        }
-                    }
-                    if self.state[j] != LAMBDA_ZERO {
-                        out[lam] -= self.winv[lam];
-                    }
-                }
-            }
-        } else {
-            let b = i - 3 * self.m;
-            let s = if b.is_multiple_of(2) { 1.0 } else { -1.0 };
-            out[b / 2] = s * self.winv[b / 2];
-        }
-    }
-}
+/// No node / no pair.
+const NONE: usize = usize::MAX;
 
 /// Workspace of the exact MIQP projection for an LCS of dimensions (n, m, p).
 #[derive(Clone, Debug)]
@@ -148,206 +45,233 @@ pub struct MiqpProjection {
     n: usize,
     m: usize,
     nz: usize,
-    kmat: DMatrix<f64>,
-    c: DVector<f64>,
-    w: Vec<f64>,
-    winv: Vec<f64>,
-    target: Vec<f64>,
-    y: Vec<f64>,
+    qp: NodeQp,
     best: Vec<f64>,
     best_state: Vec<u8>,
     node_state: Vec<u8>,
-    stack: Vec<u8>,
+    /// DFS stack (at most m + 2 entries): pair states, bounds, parent serials, branched pair,
+    /// and for the child explored last a copy of its parent's active set.
+    stack_state: Vec<u8>,
     stack_bound: Vec<f64>,
-    das: DualActiveSet,
+    stack_parent: Vec<usize>,
+    stack_pair: Vec<usize>,
+    stack_has_record: Vec<bool>,
+    records: Vec<ActiveSetRecord>,
     /// Big-M constant.
     pub big_m: f64,
     /// Box on every variable.
     pub box_bound: f64,
     /// Node limit.
     pub max_nodes: usize,
-    /// Nodes of the last projection.
+    /// Nodes (node QPs solved, the seed included) of the last projection.
     pub nodes: usize,
+    /// Node-QP iterations (constraint adds and drops) of the last projection.
+    pub qp_iterations: usize,
 }
 
 impl MiqpProjection {
     pub fn new(n: usize, m: usize, p: usize, big_m: f64, box_bound: f64, max_nodes: usize) -> MiqpProjection {
         let nz = n + m + p;
-        let ncons = 3 * m + 2 * nz;
+        let depth = m + 2;
         MiqpProjection {
             n,
             m,
             nz,
-            kmat: DMatrix::zeros(m, nz),
-            c: DVector::zeros(m),
-            w: vec![0.0; nz],
-            winv: vec![0.0; nz],
-            target: vec![0.0; nz],
-            y: vec![0.0; nz],
+            qp: NodeQp::new(n, m, p),
             best: vec![0.0; nz],
             best_state: vec![0; m],
             node_state: vec![0; m],
-            stack: Vec::with_capacity((2 * m + 2) * m),
-            stack_bound: Vec::with_capacity(2 * m + 2),
-            das: DualActiveSet::new(nz, ncons, nz),
+            stack_state: Vec::with_capacity(depth * m),
+            stack_bound: Vec::with_capacity(depth),
+            stack_parent: Vec::with_capacity(depth),
+            stack_pair: Vec::with_capacity(depth),
+            stack_has_record: Vec::with_capacity(depth),
+            records: (0..depth).map(|_| ActiveSetRecord::with_capacity(nz)).collect(),
             big_m,
             box_bound,
             max_nodes,
             nodes: 0,
+            qp_iterations: 0,
         }
     }
 
     /// Loads the LCS complementarity rows `[E F H]`, `c` (once per C3 call).
     pub fn set_lcs(&mut self, lcs: &Lcs) {
         let (n, m) = (self.n, self.m);
-        let p = self.nz - n - m;
-        self.kmat.columns_mut(0, n).copy_from(&lcs.e);
-        self.kmat.columns_mut(n, m).copy_from(&lcs.f);
-        self.kmat.columns_mut(n + m, p).copy_from(&lcs.h);
-        self.c.copy_from(&lcs.c);
+        debug_assert!(lcs.n() == n && lcs.m() == m && lcs.p() == self.nz - n - m);
+        self.qp.set_k(
+            |j, i| {
+                if i < n {
+                    lcs.e[(j, i)]
+                } else if i < n + m {
+                    lcs.f[(j, i - n)]
+                } else {
+                    lcs.h[(j, i - n - m)]
+                }
+            },
+            lcs.c.as_slice(),
+        );
     }
 
     /// Sets the diagonal weights `W` (nz, all > 0).
     pub fn set_weights(&mut self, w: &[f64]) {
-        self.w.copy_from_slice(w);
-        for (wi, v) in self.winv.iter_mut().zip(w) {
-            *wi = 0.5 / v;
+        debug_assert!(w.len() == self.nz && w.iter().all(|v| *v > 0.0));
+        self.qp.set_weights(w);
+    }
+
+    /// Pushes `node_state` with pair `pair` (if any) set to `side`.
+    fn push_child(&mut self, pair: usize, side: u8, bound: f64, parent: usize, record: bool) {
+        let base = self.stack_state.len();
+        self.stack_state.extend_from_slice(&self.node_state);
+        if pair != NONE {
+            self.stack_state[base + pair] = side;
+        }
+        self.stack_bound.push(bound);
+        self.stack_parent.push(parent);
+        self.stack_pair.push(pair);
+        self.stack_has_record.push(record);
+        if record {
+            let at = self.stack_bound.len() - 1;
+            self.qp.save(&mut self.records[at]);
         }
     }
 
-    fn eta(&self, j: usize, v: &[f64]) -> f64 {
-        let mut s = self.c[j];
-        for (i, vi) in v.iter().enumerate() {
-            s += self.kmat[(j, i)] * vi;
-        }
-        s
-    }
-
-    fn objective(&self, v: &[f64]) -> f64 {
-        let mut s = 0.0;
-        for i in 0..self.nz {
-            let e = v[i] - self.target[i];
-            s += self.w[i] * e * e;
-        }
-        s
-    }
-
-    /// Solves the relaxation of the node in `node_state` into `y`; returns the objective.
-    fn relax(&mut self) -> Option<f64> {
-        self.y.copy_from_slice(&self.target);
-        let mut prob = NodeQp {
-            k: &self.kmat,
-            c: &self.c,
-            winv: &self.winv,
-            n: self.n,
-            m: self.m,
-            big_m: self.big_m,
-            box_bound: self.box_bound,
-            state: &self.node_state,
-        };
-        let max_iter = 20 * (3 * self.m + 2 * self.nz);
-        match self.das.solve(&mut prob, &mut self.y, max_iter) {
-            DualStatus::Solved => Some(self.objective(&self.y)),
-            _ => None,
+    fn take_incumbent(&mut self) {
+        self.best.copy_from_slice(&self.qp.y);
+        for j in 0..self.m {
+            self.best_state[j] = match self.node_state[j] {
+                FREE => {
+                    if self.qp.lambda(j) <= self.qp.eta(j) {
+                        LAMBDA_ZERO
+                    } else {
+                        ETA_ZERO
+                    }
+                }
+                s => s,
+            };
         }
     }
 
-    /// Projects `target` (nz) into `out` (nz). `mode` (m, `b_j` as 0/1) receives the optimal mode;
-    /// if `seed`, its content on entry seeds the incumbent (warm start). Returns the status and
-    /// the objective.
+    /// Projects `target` (nz) into `out` (nz). `mode` (m, `b_j` as 0/1: 1 = `lambda_j = 0`)
+    /// receives the optimal mode; if `seed`, its content on entry seeds the incumbent (warm start).
+    /// Returns the status and the objective `|out - target|^2_W`. [`MiqpStatus::NodeLimit`] also
+    /// covers a node QP that did not converge (the point returned is then not proven optimal).
     pub fn project(&mut self, target: &[f64], out: &mut [f64], mode: &mut [u8], seed: bool) -> (MiqpStatus, f64) {
         let m = self.m;
-        self.target.copy_from_slice(target);
+        debug_assert!(target.len() == self.nz && out.len() == self.nz && mode.len() == m);
+        self.qp.big_m = self.big_m;
+        self.qp.box_bound = self.box_bound;
+        self.qp.set_target(target);
         let mut incumbent = f64::INFINITY;
+        let mut unresolved = false;
         self.nodes = 0;
+        self.qp_iterations = 0;
         let tol = 1e-9;
-        // Seed incumbent from the warm-start mode.
+        let prune = |bound: f64, inc: f64| bound >= inc - tol * (1.0 + inc.abs());
         if seed {
             for j in 0..m {
                 self.node_state[j] = if mode[j] == 1 { LAMBDA_ZERO } else { ETA_ZERO };
             }
             self.nodes += 1;
-            if let Some(obj) = self.relax() {
-                incumbent = obj;
-                self.best.copy_from_slice(&self.y);
-                self.best_state.copy_from_slice(&self.node_state);
+            let st = self.qp.solve(&self.node_state, Start::Cold);
+            self.qp_iterations += self.qp.iterations;
+            if st == NodeStatus::Solved {
+                incumbent = self.qp.objective();
+                self.take_incumbent();
             }
         }
-        // Depth-first branch and bound.
-        self.stack.clear();
+        // Depth-first branch and bound; `current` is the serial of the node whose optimum the
+        // node QP workspace holds.
+        self.stack_state.clear();
         self.stack_bound.clear();
-        self.stack.extend(std::iter::repeat_n(FREE, m));
-        self.stack_bound.push(0.0);
+        self.stack_parent.clear();
+        self.stack_pair.clear();
+        self.stack_has_record.clear();
+        self.node_state.fill(FREE);
+        self.push_child(NONE, FREE, 0.0, NONE, false);
+        let mut current = NONE;
         let mut status = MiqpStatus::Optimal;
         while let Some(bound) = self.stack_bound.pop() {
-            let base = self.stack.len() - m;
-            self.node_state.copy_from_slice(&self.stack[base..]);
-            self.stack.truncate(base);
-            if bound >= incumbent - tol * (1.0 + incumbent.abs()) {
+            let base = self.stack_state.len() - m;
+            self.node_state.copy_from_slice(&self.stack_state[base..]);
+            self.stack_state.truncate(base);
+            let parent = self.stack_parent.pop().unwrap_or(NONE);
+            let pair = self.stack_pair.pop().unwrap_or(NONE);
+            let has_record = self.stack_has_record.pop().unwrap_or(false);
+            if prune(bound, incumbent) {
                 continue;
             }
             if self.nodes >= self.max_nodes {
                 status = MiqpStatus::NodeLimit;
                 break;
             }
+            let serial = self.nodes;
             self.nodes += 1;
-            let obj = match self.relax() {
-                Some(o) => o,
-                None => continue,
+            let upper_ok = pair == NONE || !self.qp.upper_active(pair);
+            let start = if parent != NONE && parent == current && upper_ok {
+                Start::Continue
+            } else if has_record && self.qp.restore(&self.records[self.stack_bound.len()], &self.node_state) {
+                if pair == NONE || !self.qp.upper_active(pair) { Start::Continue } else { Start::Cold }
+            } else {
+                Start::Cold
             };
-            if obj >= incumbent - tol * (1.0 + incumbent.abs()) {
+            let st = self.qp.solve(&self.node_state, start);
+            self.qp_iterations += self.qp.iterations;
+            current = NONE;
+            match st {
+                NodeStatus::Solved => current = serial,
+                NodeStatus::Infeasible => continue,
+                NodeStatus::Unresolved => {
+                    unresolved = true;
+                    continue;
+                }
+            }
+            let obj = self.qp.objective();
+            if prune(obj, incumbent) {
                 continue;
             }
-            // Most violated free pair.
-            let mut jb = usize::MAX;
-            let mut viol = 1e-8;
-            let mut lam_b = 0.0;
-            let mut eta_b = 0.0;
+            // Branching pair: the largest one-step dual bound of its cheaper side.
+            let mut jb = NONE;
+            let mut best_gain = -1.0;
+            let (mut gain_l, mut gain_e) = (0.0, 0.0);
             for j in 0..m {
                 if self.node_state[j] != FREE {
                     continue;
                 }
-                let lam = self.y[self.n + j];
-                let eta = self.eta(j, &self.y);
-                let v = lam.min(eta);
-                if v > viol {
-                    viol = v;
+                let (lam, eta) = (self.qp.lambda(j), self.qp.eta(j));
+                if lam.min(eta) <= 1e-8 {
+                    continue;
+                }
+                let gl = lam * lam / (2.0 * self.qp.gram_lambda(j));
+                let ge = self.qp.gram_eta(j);
+                let ge = if ge > 0.0 { eta * eta / (2.0 * ge) } else { f64::INFINITY };
+                let g = gl.min(ge);
+                if g > best_gain {
+                    best_gain = g;
                     jb = j;
-                    lam_b = lam;
-                    eta_b = eta;
+                    gain_l = gl;
+                    gain_e = ge;
                 }
             }
-            if jb == usize::MAX {
+            if jb == NONE {
                 incumbent = obj;
-                self.best.copy_from_slice(&self.y);
-                for j in 0..m {
-                    self.best_state[j] = match self.node_state[j] {
-                        LAMBDA_ZERO => LAMBDA_ZERO,
-                        ETA_ZERO => ETA_ZERO,
-                        _ => {
-                            if self.y[self.n + j] <= self.eta(j, &self.y) {
-                                LAMBDA_ZERO
-                            } else {
-                                ETA_ZERO
-                            }
-                        }
-                    };
-                }
+                self.take_incumbent();
                 continue;
             }
-            // Push the less promising child first (explored last).
-            let (first, second) = if lam_b <= eta_b { (ETA_ZERO, LAMBDA_ZERO) } else { (LAMBDA_ZERO, ETA_ZERO) };
-            for child in [first, second] {
-                let start = self.stack.len();
-                for j in 0..m {
-                    self.stack.push(self.node_state[j]);
-                }
-                self.stack[start + jb] = child;
-                self.stack_bound.push(obj);
-            }
+            // Push the costlier side first (explored last, from a saved copy of this optimum).
+            let (first, second, b_first, b_second) = if gain_l <= gain_e {
+                (ETA_ZERO, LAMBDA_ZERO, obj + gain_e, obj + gain_l)
+            } else {
+                (LAMBDA_ZERO, ETA_ZERO, obj + gain_l, obj + gain_e)
+            };
+            self.push_child(jb, first, b_first, serial, true);
+            self.push_child(jb, second, b_second, serial, false);
         }
         if !incumbent.is_finite() {
             return (MiqpStatus::Infeasible, f64::INFINITY);
+        }
+        if unresolved && status == MiqpStatus::Optimal {
+            status = MiqpStatus::NodeLimit;
         }
         out.copy_from_slice(&self.best);
         for j in 0..m {
