@@ -35,7 +35,17 @@ operators:
     # Lift only with the palm under the tray (estimated centre within 6.8 cm of the palm's for
     # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
     # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
-    params: { palm_gate: { retries: 2 } }
+    # After the third target the palm lets go: C3 holds the tray where it was placed and takes
+    # the EE down and back to its start, so the supports carry the tray (see operators/task).
+    # Table I's targets; the place (T3) counts only once the tray has stopped (< 5 cm/s), not
+    # while it still slides or the estimate runs ahead of it.
+    params:
+      targets:
+        - { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5 }
+        - { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0 }
+        - { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, max_speed_mps: 0.05 }
+      palm_gate: { retries: 2 }
+      release: { ee: [0.55, 0.0, 0.43] }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3
@@ -55,8 +65,14 @@ operators:
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
-      # under the tray before the lift.
-      schedule: [{ after_target: 1, controller: {} }]
+      # under the tray before the lift and hold it through the lift; from the second on (the
+      # place) the soft lateral gains again, so the force feed-forward can push the tray the last
+      # centimetres onto the supports (with 200/20 the palm stops at C3's EE limit x = 0.6 and
+      # the tray 5-6 cm short of T3 in 7 of 20 sweep seeds; with 20/8.9 it ends 0.4-3.4 cm away
+      # in 20 of 20).
+      schedule:
+        - { after_target: 1, controller: {} }
+        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
   report:
     # At the end: the run summary (operators.report of the run folder's summary.json, or of

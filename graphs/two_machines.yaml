@@ -54,7 +54,15 @@ operators:
     # Lift only with the palm under the tray (estimated centre within 6.8 cm of the palm's for
     # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
     # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
-    params: { palm_gate: { retries: 2 } }
+    # Table I's targets; the place (T3) counts only once the tray has stopped (< 5 cm/s). After
+    # it the palm lets go (C3 plans a free EE motion down and back; see operators/task).
+    params:
+      targets:
+        - { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5 }
+        - { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0 }
+        - { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, max_speed_mps: 0.05 }
+      palm_gate: { retries: 2 }
+      release: { ee: [0.55, 0.0, 0.43] }
     inputs: { state: state/lcs_state }
   c3:
     machine: mpc
@@ -78,8 +86,11 @@ operators:
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
-      # under the tray before the lift.
-      schedule: [{ after_target: 1, controller: {} }]
+      # under the tray before the lift; from the second on (the place) the soft lateral gains
+      # again, so the force feed-forward pushes the tray onto the supports (see graph.yaml).
+      schedule:
+        - { after_target: 1, controller: {} }
+        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
     inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
   report:
     machine: robot

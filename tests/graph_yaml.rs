@@ -179,10 +179,9 @@ fn check_verdict(o: &Output, r: &serde_json::Value) {
 /// The main job: `palmflow launch graph.yaml` retrieves, lifts and returns the tray in simulation
 /// (camera + AprilTags, C3, OSC, lockstep), the task declaring the three targets in order, and
 /// leaves a run folder (summary, recording, report with figures); a second run gives the
-/// identical summary. The verdict is ground truth's: today the place is NOT achieved (the true
-/// tray ends 5-6 cm short of the third target, still carried mostly by the palm, and the task
-/// declared T3 with the true tray more than 5 cm away); this test says so, and must be turned
-/// round when the fidelity work makes the place succeed, never loosened.
+/// identical summary. The verdict is ground truth's: every target truly reached, the task's
+/// declarations agreeing with the truth, and the place completed (the palm let go; the tray at
+/// rest on the supports, within 5 cm of T3).
 #[test]
 fn the_main_job_is_judged_by_ground_truth_and_is_reproducible() {
     let dir = tmp("task");
@@ -203,14 +202,14 @@ fn the_main_job_is_judged_by_ground_truth_and_is_reproducible() {
     // The run went on for the 2 s settle time after the declared success.
     let declared = a["ground_truth"]["targets"][2]["declared_s"].as_f64().unwrap();
     assert!(a["sim_time_s"].as_f64().unwrap() >= declared + 2.0 - 1e-3, "{a}");
-    // Today's honest result: the place is not completed.
+    // The physical success: the place completed, the supports carrying the tray at rest.
     let g = &a["ground_truth"];
-    assert_eq!(g["place"]["completed"], false, "the place succeeds now: turn this test round ({g})");
-    assert!(!g["place"]["failed"].as_array().unwrap().is_empty(), "{g}");
-    assert!(
-        g["disagreements"].as_array().unwrap().iter().any(|d| d.as_str().unwrap().starts_with("declared T3")),
-        "{g}"
-    );
+    assert_eq!(a["success"], true, "{g}");
+    assert_eq!(g["place"]["completed"], true, "{g}");
+    assert!(g["place"]["end_supports_share"].as_f64().unwrap() > 0.99, "the palm let go: {g}");
+    assert!(g["place"]["end_distance_m"].as_f64().unwrap() < 0.05, "{g}");
+    assert!(g["disagreements"].as_array().unwrap().is_empty(), "{g}");
+    assert!(g["completion_s"].as_f64().unwrap() > reached[2] - 1e-9, "{g}");
     assert_eq!(a["c3_failures"], 0);
     for f in ["recording.mcap", "report.html", "fig8.svg", "c3_solve_times.svg", "contact_forces.svg"] {
         let len = std::fs::metadata(run_dir.join(f)).map(|m| m.len()).unwrap_or(0);

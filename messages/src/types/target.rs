@@ -20,5 +20,8 @@ pub struct Target {
     pub idle_s: f64,
     /// The target's tray yaw, degrees, when the task judges it (None: the yaw is free).
     pub yaw_deg: Option<f64>,
+    /// The tray is placed and the palm lets go: the planner moves the EE to `x_des`'s EE
+    /// position without pushing (no contact plan, no force), leaving the tray where it lies.
+    pub release: bool,
 }
-impl_message!(Target, "palmflow/Target/2");
+impl_message!(Target, "palmflow/Target/3");

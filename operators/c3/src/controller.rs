@@ -283,4 +283,57 @@ impl C3Controller {
         self.have_plan = true;
         Ok(&self.plan)
     }
+
+    /// A free EE motion instead of a contact plan (the task's release, after the place): the
+    /// knots take the EE from `x`'s position along a straight line toward `p_ee_target` (world,
+    /// m) at `speed_mps`, stopping there; the tray's state is held as measured; the input only
+    /// carries the EE's own weight (`u = -m_ee g`: no force on the tray) and no contact force.
+    /// The plan starts at `t_state_s + solve_time_s` like a C3 plan; warm starts are kept.
+    pub fn release(
+        &mut self,
+        x: &[f64],
+        p_ee_target: [f64; 3],
+        t_state_s: f64,
+        solve_time_s: f64,
+        speed_mps: f64,
+    ) -> Result<&Plan, C3Error> {
+        check_state(x)?;
+        if p_ee_target.iter().any(|v| !v.is_finite()) {
+            return Err(C3Error::NonFinite { what: "release target p_ee" });
+        }
+        if !(t_state_s.is_finite() && solve_time_s.is_finite() && solve_time_s >= 0.0 && speed_mps > 0.0) {
+            return Err(C3Error::NonFinite { what: "t_state_s / solve_time_s / speed_mps (finite, >= 0, speed > 0)" });
+        }
+        let dt = self.params.dt;
+        let plan = &mut self.plan;
+        let d: [f64; 3] = std::array::from_fn(|i| p_ee_target[i] - x[I_P_EE + i]);
+        let dist = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let dir: [f64; 3] = std::array::from_fn(|i| if dist > 0.0 { d[i] / dist } else { 0.0 });
+        for k in 0..plan.x.ncols() {
+            let t = (solve_time_s + k as f64 * dt).max(0.0);
+            let s = (speed_mps * t).min(dist);
+            let moving = speed_mps * t < dist;
+            let mut col = plan.x.column_mut(k);
+            col.copy_from_slice(x);
+            for i in 0..3 {
+                col[I_P_EE + i] = x[I_P_EE + i] + dir[i] * s;
+                col[I_V_EE + i] = if moving { dir[i] * speed_mps } else { 0.0 };
+            }
+        }
+        let m_ee = self.factory.model().ee.mass;
+        for k in 0..plan.u.ncols() {
+            for i in 0..3 {
+                plan.u[(i, k)] = -m_ee * GRAVITY[i];
+            }
+        }
+        plan.lambda.fill(0.0);
+        plan.status = SolveStatus::Solved;
+        plan.t0_s = t_state_s + solve_time_s;
+        plan.dt_s = dt;
+        plan.x0.copy_from_slice(x);
+        plan.tau_bar_s = solve_time_s;
+        plan.miqp_nodes = 0;
+        self.have_plan = true;
+        Ok(&self.plan)
+    }
 }

@@ -4,7 +4,7 @@ use std::time::{Duration, Instant};
 
 use crate::qp::QpStatus;
 use crate::{C3Controller, C3Params, PlantModel, Scene, SolveStatus, TrayInertia};
-use palmflow_messages::{C3Diagnostics, C3Plan, LcsState, SolveStatus as PlanStatus, Target};
+use palmflow_messages::{C3Diagnostics, C3Plan, LcsParts, LcsState, SolveStatus as PlanStatus, Target};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
 };
@@ -42,6 +42,9 @@ pub struct C3OpParams {
     /// collision cylinder, as the paper) or `urdf` (the URDF `<inertial>` as written). Default
     /// `uniform_cylinder`.
     pub tray_inertia: TrayInertia,
+    /// EE speed of the free motion planned for a releasing target (the task's release after the
+    /// place, `Target::release`), m/s. Default 0.1.
+    pub release_speed_mps: f64,
 }
 
 impl Default for C3OpParams {
@@ -52,6 +55,7 @@ impl Default for C3OpParams {
             solve_time: SolveTime::Modelled,
             object_scene: "models/scenes/tray_supports.yaml".into(),
             tray_inertia: TrayInertia::UniformCylinder,
+            release_speed_mps: 0.1,
         }
     }
 }
@@ -59,6 +63,7 @@ impl Default for C3OpParams {
 impl Params for C3OpParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
+        check.in_range("release_speed_mps", self.release_speed_mps, 1e-3, 1.0);
     }
 }
 
@@ -113,13 +118,18 @@ impl Operator for C3Op {
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let (Some(state), Some(target)) = (io.read(&self.state), io.read(&self.target)) else { return Ok(()) };
-        let (x, x_des, t_state_ns) = (state.x, target.x_des, state.stamp_ns);
+        let (x, x_des, t_state_ns, release) = (state.x, target.x_des, state.stamp_ns, target.release);
         let solve_time_s = match self.params.solve_time {
             SolveTime::Modelled => self.params.latency_ms * 1e-3,
             SolveTime::Measured => self.last_solve_s,
         };
         let started = Instant::now();
-        let result = self.c3.step(&x, &x_des, t_state_ns as f64 * 1e-9, solve_time_s);
+        let t_state_s = t_state_ns as f64 * 1e-9;
+        let result = if release {
+            self.c3.release(&x, x_des.p_ee(), t_state_s, solve_time_s, self.params.release_speed_mps)
+        } else {
+            self.c3.step(&x, &x_des, t_state_s, solve_time_s)
+        };
         let wall_s = started.elapsed().as_secs_f64();
         self.last_solve_s = wall_s;
         self.seq += 1;

@@ -19,10 +19,12 @@
 //! the supports) at once and count as a success.
 //!
 //! Once the last target of the last cycle is reached the task declares [`TaskOutcome::Success`]
-//! (its own verdict, judged on the estimate) and keeps giving the final target for `settle_s`,
-//! so the place can be judged physically (the report's ground-truth verdict: the tray at rest
-//! on the supports); then [`TaskOutput::finished`] is set and the run ends. A failure finishes
-//! the run at once.
+//! (its own verdict, judged on the estimate) and goes on for `settle_s`, so the place can be
+//! judged physically (the report's ground-truth verdict: the tray at rest on the supports):
+//! it keeps giving the final target, or, with a [`Release`], lets go (C3 plans a free EE motion
+//! out from under the tray). Then [`TaskOutput::finished`] is set and the run ends. A failure
+//! finishes the run at once. A target with `max_speed_mps` is reached only once the tray is
+//! that slow (a place declared while the tray still slides would be judged too early).
 //!
 //! Each update produces the C3 target `x_des` (19-dim LCS layout
 //! `[p_ee(3), q_tray(wxyz), p_tray(3), v_ee(3), w_tray(3), v_tray(3)]`): the EE and tray targets,
@@ -59,6 +61,11 @@ pub struct TargetSpec {
     /// With a yaw, the target is reached only with the yaw within the task's `yaw_threshold_deg`.
     #[serde(default)]
     pub yaw_deg: Option<f64>,
+    /// Largest tray speed at which the target counts as reached, m/s. Default none (Table I:
+    /// position only). A place target with one is declared only once the tray has stopped, not
+    /// while it is still sliding (or while the estimate runs ahead of a thrown tray).
+    #[serde(default)]
+    pub max_speed_mps: Option<f64>,
 }
 
 impl TargetSpec {
@@ -118,15 +125,53 @@ pub struct TaskParams {
     /// Holds the sequence at one target until the palm is under the tray (see [`PalmGate`]), in
     /// every cycle. Default none (Table I: the next target follows the idle time).
     pub palm_gate: Option<PalmGate>,
+    /// How the palm lets go of the placed tray during `settle_s` (see [`Release`]). Default none:
+    /// the final target is held (the paper ends its runs at the last target).
+    pub release: Option<Release>,
+}
+
+/// After the success, while settling: the palm withdraws and leaves the tray where it was
+/// placed, as a pick-and-place ends by letting go. C3 is given the tray's target as the
+/// estimated tray position at the success (so it stops pushing a tray that is within the
+/// threshold but short of the target) and the EE target `ee` (below and behind the tray, so
+/// the palm comes out from under it and the supports carry the tray).
+///
+/// Why (measured over sweep seeds 1-20 of graph.yaml, ground truth): with the final target held,
+/// C3 keeps the palm pressing under a tray that stopped 2-5 cm short of the third target (the
+/// EE at its x limit cannot push it farther), and the palm carries 50-80 % of the tray's
+/// weight at the end: the place is completed in 1 of 20 runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Release {
+    /// EE position target while releasing, world frame, m.
+    pub ee: [f64; 3],
 }
 
 impl Default for TaskParams {
     fn default() -> Self {
         Self {
             targets: vec![
-                TargetSpec { tray: [0.45, 0.0, 0.485], ee: [0.45, 0.0, 0.47], idle_s: 0.5, yaw_deg: None },
-                TargetSpec { tray: [0.45, 0.0, 0.60], ee: [0.45, 0.0, 0.585], idle_s: 3.0, yaw_deg: None },
-                TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, yaw_deg: None },
+                TargetSpec {
+                    tray: [0.45, 0.0, 0.485],
+                    ee: [0.45, 0.0, 0.47],
+                    idle_s: 0.5,
+                    yaw_deg: None,
+                    max_speed_mps: None,
+                },
+                TargetSpec {
+                    tray: [0.45, 0.0, 0.60],
+                    ee: [0.45, 0.0, 0.585],
+                    idle_s: 3.0,
+                    yaw_deg: None,
+                    max_speed_mps: None,
+                },
+                TargetSpec {
+                    tray: [0.7, 0.0, 0.485],
+                    ee: [0.6, 0.0, 0.47],
+                    idle_s: 0.0,
+                    yaw_deg: None,
+                    max_speed_mps: None,
+                },
             ],
             cycles: 1,
             threshold_m: 0.05,
@@ -138,6 +183,7 @@ impl Default for TaskParams {
             workspace_min: [0.1, -0.5, 0.35],
             workspace_max: [1.2, 0.5, 1.2],
             palm_gate: None,
+            release: None,
         }
     }
 }
@@ -189,7 +235,13 @@ impl Default for PalmGate {
             dwell_s: 0.1,
             timeout_s: 1.0,
             retries: 0,
-            retry: TargetSpec { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.5, yaw_deg: None },
+            retry: TargetSpec {
+                tray: [0.7, 0.0, 0.485],
+                ee: [0.6, 0.0, 0.47],
+                idle_s: 0.5,
+                yaw_deg: None,
+                max_speed_mps: None,
+            },
         }
     }
 }
@@ -223,6 +275,11 @@ impl TaskParams {
                 && !(y.is_finite() && y.abs() <= 180.0)
             {
                 return err(format!("targets[{i}].yaw_deg"), y.to_string(), "must be in [-180, 180] degrees");
+            }
+            if let Some(v) = t.max_speed_mps
+                && !(v.is_finite() && v > 0.0)
+            {
+                return err(format!("targets[{i}].max_speed_mps"), v.to_string(), "must be a positive number");
             }
         }
         if self.cycles == 0 {
@@ -273,6 +330,11 @@ impl TaskParams {
                 return err("palm_gate.retry.idle_s".into(), g.retry.idle_s.to_string(), "must be >= 0 s");
             }
         }
+        if let Some(r) = &self.release
+            && r.ee.iter().any(|x| !x.is_finite())
+        {
+            return err("release.ee".into(), format!("{:?}", r.ee), "must be finite");
+        }
         Ok(())
     }
 }
@@ -300,6 +362,8 @@ pub struct TaskOutput {
     pub retries: u32,
     /// A retry is putting the tray back ([`PalmGate::retry`]).
     pub retrying: bool,
+    /// The palm is letting go of the placed tray ([`Release`], after the success).
+    pub releasing: bool,
 }
 
 /// The Table I target sequencer.
@@ -332,6 +396,7 @@ impl TaskSequencer {
                 finished: false,
                 retries: 0,
                 retrying: false,
+                releasing: false,
             },
             params,
             cycle_start_s: None,
@@ -352,9 +417,16 @@ impl TaskSequencer {
         &self.out
     }
 
-    /// Whether the tray at `p_tray`, `q_tray` is within the thresholds of `spec`.
-    pub fn at_target(&self, spec: &TargetSpec, p_tray: &Vector3<f64>, q_tray: &UnitQuaternion<f64>) -> bool {
-        let near = (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m;
+    /// Whether the tray at `p_tray`, `q_tray`, moving at `v_tray`, is within the thresholds of `spec`.
+    pub fn at_target(
+        &self,
+        spec: &TargetSpec,
+        p_tray: &Vector3<f64>,
+        q_tray: &UnitQuaternion<f64>,
+        v_tray: &Vector3<f64>,
+    ) -> bool {
+        let near = (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m
+            && spec.max_speed_mps.is_none_or(|v| v_tray.norm() < v);
         let turned = spec.yaw_deg.is_none_or(|y| {
             angle_diff(yaw_of(q_tray), y.to_radians()).abs() <= self.params.yaw_threshold_deg.to_radians()
         });
@@ -368,9 +440,10 @@ impl TaskSequencer {
             return &self.out;
         }
         if self.out.outcome == TaskOutcome::Success {
-            // Settling: the final target stays; its angular velocity target follows the tray.
+            // Settling: the final target stays (its angular velocity target follows the tray),
+            // or the release's (its tray target fixed at the success).
             self.out.finished = t_s - self.out.succeeded_at_s >= self.params.settle_s;
-            if x.q_tray_wxyz().iter().all(|v| v.is_finite()) {
+            if x.q_tray_wxyz().iter().all(|v| v.is_finite()) && !self.out.releasing {
                 let q_tray = quaternion(x);
                 let last = self.params.targets[self.params.targets.len() - 1];
                 self.write_target(&last, &q_tray);
@@ -403,6 +476,14 @@ impl TaskSequencer {
                 self.out.outcome = TaskOutcome::Success;
                 self.out.succeeded_at_s = t_s;
                 self.out.finished = self.params.settle_s == 0.0;
+                if let Some(r) = self.params.release {
+                    // Let go: hold the tray where it is, take the palm out from under it.
+                    let last = self.params.targets[n - 1];
+                    let placed = TargetSpec { tray: p_tray.into(), ee: r.ee, ..last };
+                    self.out.releasing = true;
+                    self.write_target(&placed, &q_tray);
+                    return &self.out;
+                }
             } else {
                 // The next cycle starts at once, from where the tray is.
                 self.out.cycle += 1;
@@ -435,7 +516,7 @@ impl TaskSequencer {
     fn advance_target(&mut self, t_s: f64, x: &[f64; 19], p_tray: &Vector3<f64>, q_tray: &UnitQuaternion<f64>) {
         let k = self.out.phase;
         let spec = self.params.targets[k];
-        if self.out.reached_at_s[k].is_nan() && self.at_target(&spec, p_tray, q_tray) {
+        if self.out.reached_at_s[k].is_nan() && self.at_target(&spec, p_tray, q_tray, &Vector3::from(x.v_tray())) {
             self.out.reached_at_s[k] = t_s;
         }
         let reached = self.out.reached_at_s[k];
@@ -826,7 +907,13 @@ mod tests {
 
     #[test]
     fn a_target_with_a_yaw_needs_the_orientation_too() {
-        let target = TargetSpec { tray: [0.55, 0.0, 0.485], ee: [0.55, 0.0, 0.469], idle_s: 0.0, yaw_deg: Some(0.0) };
+        let target = TargetSpec {
+            tray: [0.55, 0.0, 0.485],
+            ee: [0.55, 0.0, 0.469],
+            idle_s: 0.0,
+            yaw_deg: Some(0.0),
+            max_speed_mps: None,
+        };
         let p = TaskParams { targets: vec![target], settle_s: 0.0, ..Default::default() };
         let mut s = TaskSequencer::new(p).unwrap();
         let turned = |deg: f64| {
@@ -850,7 +937,54 @@ mod tests {
         let q = t.orientation();
         assert_eq!(s.output().x_des[3..7], [q.w, q.i, q.j, q.k]);
         let near = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), (-177f64).to_radians());
-        assert!(s.at_target(&t, &Vector3::new(0.55, 0.0, 0.485), &near), "8 deg apart across the wrap");
+        assert!(
+            s.at_target(&t, &Vector3::new(0.55, 0.0, 0.485), &near, &Vector3::zeros()),
+            "8 deg apart across the wrap"
+        );
         assert!((angle_diff(3.0, -3.0) - (6.0 - std::f64::consts::TAU)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_place_with_a_speed_limit_waits_for_the_tray_to_stop_then_the_palm_lets_go() {
+        let place = TargetSpec {
+            tray: [0.7, 0.0, 0.485],
+            ee: [0.6, 0.0, 0.47],
+            idle_s: 0.0,
+            yaw_deg: None,
+            max_speed_mps: Some(0.05),
+        };
+        let release = Release { ee: [0.55, 0.0, 0.43] };
+        let p = TaskParams { targets: vec![place], settle_s: 1.0, release: Some(release), ..Default::default() };
+        let mut s = TaskSequencer::new(p).unwrap();
+        let moving = |x_tray: f64, v: f64| {
+            let mut x = state([x_tray, 0.0, 0.485]);
+            x.set_v_tray([v, 0.0, 0.0]);
+            x
+        };
+        // Within 5 cm but still sliding at 0.2 m/s: not placed.
+        s.update(0.0, &moving(0.68, 0.2));
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
+        assert_eq!(s.output().x_des.p_ee(), [0.6, 0.0, 0.47], "the place target is pursued");
+        // Stopped 3 cm short: placed; C3 is told to keep the tray there and take the palm away.
+        s.update(0.1, &moving(0.67, 0.01));
+        let out = *s.output();
+        assert_eq!((out.outcome, out.releasing, out.finished), (TaskOutcome::Success, true, false));
+        assert_eq!(out.x_des.p_tray(), [0.67, 0.0, 0.485], "the tray's target is where it was placed");
+        assert_eq!(out.x_des.p_ee(), [0.55, 0.0, 0.43]);
+        // It stays so while settling, wherever the estimate goes, and the run then finishes.
+        s.update(0.5, &moving(0.69, 0.0));
+        assert_eq!(s.output().x_des.p_tray(), [0.67, 0.0, 0.485]);
+        s.update(1.1, &moving(0.69, 0.0));
+        assert!(s.output().finished);
+        // Without a release the final target is held.
+        let p = TaskParams { targets: vec![place], settle_s: 1.0, ..Default::default() };
+        let mut s = TaskSequencer::new(p).unwrap();
+        s.update(0.0, &moving(0.67, 0.0));
+        assert_eq!((s.output().outcome, s.output().releasing), (TaskOutcome::Success, false));
+        assert_eq!(s.output().x_des.p_ee(), [0.6, 0.0, 0.47]);
+        let bad = TaskParams { targets: vec![TargetSpec { max_speed_mps: Some(-1.0), ..place }], ..Default::default() };
+        assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "targets[0].max_speed_mps");
+        let bad = TaskParams { release: Some(Release { ee: [f64::NAN, 0.0, 0.4] }), ..Default::default() };
+        assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "release.ee");
     }
 }

@@ -79,6 +79,7 @@ impl Operator for TaskOp {
         t.retrying = out.retrying;
         t.idle_s = given.idle_s;
         t.yaw_deg = given.yaw_deg;
+        t.release = out.releasing;
         let ns = |t_s: f64| (!t_s.is_nan()).then(|| (t_s * 1e9).round() as u64);
         let s = io.write(&self.status);
         s.stamp_ns = now_ns;
