@@ -3,7 +3,7 @@
 #  - C3: Table III exactly (../params/c3_tray.yaml): the exact MIQP projection, tray velocity
 #    zeroed in C3's initial state as the authors' code, EE x limit 0.4, tray velocity weight 5;
 #  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule);
-#  - task: Table I, no palm gate, no retries;
+#  - task: Table I, no palm gate, no retries (plus the authors' EE abort and a release after T3);
 #  - sensing: AprilTags on camera images at 10 Hz (the paper's TagSLAM motion capture), 50 ms late;
 #  - C3's solve time modelled as 25 ms (the paper: a new plan at 30-60 Hz).
 # Its results are reported whatever they are (README, `palmflow experiment paper`).
@@ -30,6 +30,12 @@ operators:
   task:
     kind: task
     loop: control
+    # Table I. Two steps the paper's runs had or needed around it: the authors' EE abort (their
+    # EE box, Table III, grown by 5 cm), and after T3 the palm lets go (C3 plans a free EE
+    # motion down and back) so the ground truth can judge the tray at rest on the supports.
+    params:
+      ee_workspace: { min: [0.35, -0.15, 0.30], max: [0.65, 0.15, 0.75] }
+      release: { ee: [0.55, 0.0, 0.43] }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3

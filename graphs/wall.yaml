@@ -31,6 +31,8 @@ operators:
     params:
       targets: [{ tray: [0.55, 0.0, 0.485], ee: [0.55, 0.0, 0.469], idle_s: 0.0, yaw_deg: 0.0 }]
       time_limit_s: 30.0
+      # Stop if the EE leaves C3's EE box (params/c3_wall.yaml) grown by 5 cm.
+      ee_workspace: { min: [0.40, -0.25, 0.35], max: [0.75, 0.25, 0.55] }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3

@@ -54,5 +54,8 @@ pub enum TaskOutcome {
     TrayLost,
     /// The palm did not get under the tray before the lift within the task's palm gate timeout.
     PalmNotUnderTray,
+    /// The EE left the task's EE workspace box (the planner's box grown by a margin): the run
+    /// is stopped, as the paper's authors stopped theirs.
+    EeLeftWorkspace,
 }
-impl_message!(TaskStatus, "palmflow/TaskStatus/3");
+impl_message!(TaskStatus, "palmflow/TaskStatus/4");

@@ -11,6 +11,11 @@
 //! ```
 //! With C3+ the blocks are `[x; lambda; u; eta]`, the QP's consensus acts on `lambda, eta` only
 //! and the projection copies x and u.
+//!
+//! The final QP aims at `delta - w` with both projections. DAIRLab's `c3_plus.cc` aims C3+'s at
+//! `delta` (the last projection's forces, with its `final_augmented_cost` options); tried here
+//! on graph.yaml (C3+), that loses the retrieval: 1 of the first 7 sweep seeds reaches T1 (the
+//! true tray stays 21-24 cm from it) against 20 of 20 with `delta - w`.
 
 use nalgebra::{DMatrix, DVector};
 

@@ -125,9 +125,23 @@ pub struct TaskParams {
     /// Holds the sequence at one target until the palm is under the tray (see [`PalmGate`]), in
     /// every cycle. Default none (Table I: the next target follows the idle time).
     pub palm_gate: Option<PalmGate>,
+    /// The EE must stay inside this box (world, m), else the run stops with
+    /// [`TaskOutcome::EeLeftWorkspace`]: the planner's EE box grown by a margin (the paper's
+    /// authors stopped a run whose EE left its box by 5 cm). Default none.
+    pub ee_workspace: Option<EeWorkspace>,
     /// How the palm lets go of the placed tray during `settle_s` (see [`Release`]). Default none:
     /// the final target is held (the paper ends its runs at the last target).
     pub release: Option<Release>,
+}
+
+/// The EE's allowed box, world frame, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EeWorkspace {
+    /// Lower corner `[x, y, z]`, m.
+    pub min: [f64; 3],
+    /// Upper corner `[x, y, z]`, m.
+    pub max: [f64; 3],
 }
 
 /// After the success, while settling: the palm withdraws and leaves the tray where it was
@@ -183,6 +197,7 @@ impl Default for TaskParams {
             workspace_min: [0.1, -0.5, 0.35],
             workspace_max: [1.2, 0.5, 1.2],
             palm_gate: None,
+            ee_workspace: None,
             release: None,
         }
     }
@@ -330,6 +345,14 @@ impl TaskParams {
                 return err("palm_gate.retry.idle_s".into(), g.retry.idle_s.to_string(), "must be >= 0 s");
             }
         }
+        if let Some(w) = &self.ee_workspace {
+            for a in 0..3 {
+                let (lo, hi) = (w.min[a], w.max[a]);
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return err(format!("ee_workspace.min[{a}]/max[{a}]"), format!("{lo} / {hi}"), "need min < max");
+                }
+            }
+        }
         if let Some(r) = &self.release
             && r.ee.iter().any(|x| !x.is_finite())
         {
@@ -417,6 +440,12 @@ impl TaskSequencer {
         &self.out
     }
 
+    /// Whether the EE of `x` is outside the [`EeWorkspace`] (never without one).
+    fn ee_outside(&self, x: &[f64; 19]) -> bool {
+        let p = x.p_ee();
+        self.params.ee_workspace.is_some_and(|w| (0..3).any(|a| p[a] < w.min[a] || p[a] > w.max[a]))
+    }
+
     /// Whether the tray at `p_tray`, `q_tray`, moving at `v_tray`, is within the thresholds of `spec`.
     pub fn at_target(
         &self,
@@ -443,6 +472,11 @@ impl TaskSequencer {
             // Settling: the final target stays (its angular velocity target follows the tray),
             // or the release's (its tray target fixed at the success).
             self.out.finished = t_s - self.out.succeeded_at_s >= self.params.settle_s;
+            if self.ee_outside(x) {
+                self.out.outcome = TaskOutcome::EeLeftWorkspace;
+                self.out.finished = true;
+                return &self.out;
+            }
             if x.q_tray_wxyz().iter().all(|v| v.is_finite()) && !self.out.releasing {
                 let q_tray = quaternion(x);
                 let last = self.params.targets[self.params.targets.len() - 1];
@@ -497,6 +531,8 @@ impl TaskSequencer {
             self.out.outcome = TaskOutcome::TrayFell;
         } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
             self.out.outcome = TaskOutcome::LeftWorkspace;
+        } else if self.ee_outside(x) {
+            self.out.outcome = TaskOutcome::EeLeftWorkspace;
         } else if t_s - t0 > self.params.time_limit_s {
             self.out.outcome = TaskOutcome::TimeLimit;
         }
@@ -986,5 +1022,29 @@ mod tests {
         assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "targets[0].max_speed_mps");
         let bad = TaskParams { release: Some(Release { ee: [f64::NAN, 0.0, 0.4] }), ..Default::default() };
         assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "release.ee");
+    }
+
+    #[test]
+    fn an_ee_outside_its_box_stops_the_run_also_while_settling() {
+        let ws = EeWorkspace { min: [0.35, -0.15, 0.30], max: [0.65, 0.15, 0.75] };
+        let p = TaskParams { ee_workspace: Some(ws), ..Default::default() };
+        let mut s = TaskSequencer::new(p.clone()).unwrap();
+        let mut x = state([0.7, 0.0, 0.485]);
+        s.update(0.0, &x);
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "EE at the start is inside");
+        x.set_p_ee([0.66, 0.0, 0.47]);
+        s.update(0.001, &x);
+        assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::EeLeftWorkspace, true));
+        // While settling after a success.
+        let one = TaskParams { targets: vec![TargetSpec { idle_s: 0.0, ..p.targets[0] }], settle_s: 1.0, ..p };
+        let mut s = TaskSequencer::new(one).unwrap();
+        let mut x = state([0.45, 0.0, 0.485]);
+        s.update(0.0, &x);
+        assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::Success, false));
+        x.set_p_ee([0.45, 0.0, 0.2]);
+        s.update(0.5, &x);
+        assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::EeLeftWorkspace, true));
+        let bad = TaskParams { ee_workspace: Some(EeWorkspace { max: [0.3, 0.15, 0.75], ..ws }), ..Default::default() };
+        assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "ee_workspace.min[0]/max[0]");
     }
 }
