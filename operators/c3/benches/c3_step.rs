@@ -1,7 +1,15 @@
-//! One C3 call on the tray problem (N = 5, 7 contacts, 2 ADMM iterations) from seeded synthetic
-//! states along the task, per projection and QP backend; scaling with N and with the number of
-//! contacts. Besides criterion's estimates, prints p50/p99/max from a plain sample loop.
+//! One C3 call on the tray problem (N = 5, 7 contacts = 28 pairs, 2 ADMM iterations) from seeded
+//! synthetic states along the task, per projection and QP backend, side by side in one run:
+//! C3+ (closed form), the exact MIQP (branch and bound, `projection.rs`) and a clarabel-based
+//! branch and bound as reference (same ADMM, each projection a best-first B&B over clarabel QPs);
+//! scaling with N and with the number of contacts. Besides criterion's estimates, prints
+//! p50/p99/max from a plain sample loop.
 #![allow(clippy::needless_range_loop)]
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+#[path = "../tests/support/mod.rs"]
+mod support;
 
 use std::time::Instant;
 
@@ -9,56 +17,20 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DVector, Vector3};
 use palmflow_c3::admm::C3Solver;
 use palmflow_c3::controller::admm_options;
-use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
+use palmflow_c3::params::{ProjectionKind, QpBackend};
 use palmflow_c3::scene::{CONTACT_SPHERE_RADIUS, ContactBody, ContactShape, ContactSpec, SUPPORT_TOP_Z};
-use palmflow_c3::target::tray_target;
 use palmflow_c3::{C3Controller, LcsFactory, Scene};
+use support::clarabel_bb::{Instance, clarabel_branch_and_bound};
 
-fn params() -> C3Params {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/c3_tray.yaml");
-    C3Params::from_yaml_file(std::path::Path::new(path)).unwrap()
+use support::{params, states};
+
+fn percentiles(label: &str, f: impl FnMut(usize)) {
+    percentiles_n(label, 200, f)
 }
 
-/// Seeded states along the task: retrieval (EE under the overhang), sliding, on the palm, lifted.
-fn states() -> Vec<(Vec<f64>, [f64; 19])> {
-    let mut seed = 0x1234_5678_9abc_def0u64;
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let mut out = vec![];
-    let phases: [([f64; 3], [f64; 3], [f64; 3]); 4] = [
-        ([0.55, 0.0, 0.45], [0.7, 0.0, 0.485], [0.45, 0.0, 0.485]),
-        ([0.56, 0.0, 0.468], [0.62, 0.0, 0.485], [0.45, 0.0, 0.485]),
-        ([0.47, 0.0, 0.469], [0.47, 0.0, 0.485], [0.45, 0.0, 0.6]),
-        ([0.45, 0.0, 0.55], [0.45, 0.0, 0.566], [0.7, 0.0, 0.485]),
-    ];
-    for (ee, tray, target) in phases {
-        for _ in 0..4 {
-            let mut x = vec![0.0; 19];
-            for i in 0..3 {
-                x[i] = ee[i] + 0.005 * rnd();
-                x[7 + i] = tray[i] + 0.003 * rnd();
-                x[10 + i] = 0.2 * rnd();
-                x[16 + i] = 0.05 * rnd();
-            }
-            let (a, b) = (0.02 * rnd(), 0.02 * rnd());
-            let n = (1.0 + a * a + b * b).sqrt();
-            x[3] = 1.0 / n;
-            x[4] = a / n;
-            x[5] = b / n;
-            let xd = tray_target(&target, &x, 0.6).unwrap();
-            out.push((x, xd));
-        }
-    }
-    out
-}
-
-fn percentiles(label: &str, mut f: impl FnMut(usize)) {
+fn percentiles_n(label: &str, samples: usize, mut f: impl FnMut(usize)) {
     let mut t = vec![];
-    for i in 0..200 {
+    for i in 0..samples {
         let s = Instant::now();
         f(i);
         t.push(s.elapsed().as_secs_f64() * 1e3);
@@ -98,6 +70,66 @@ fn bench_step(c: &mut Criterion) {
             })
         });
     }
+    // Side by side, interleaved call by call on the same states (load hits both alike).
+    {
+        let mut plus = controller(ProjectionKind::C3Plus, QpBackend::Riccati, 5);
+        let mut miqp = controller(ProjectionKind::Miqp, QpBackend::Riccati, 5);
+        let (mut tp, mut tm, mut nodes) = (vec![], vec![], 0usize);
+        for k in 0..400 {
+            let (x, xd) = &st[k % st.len()];
+            let s = Instant::now();
+            plus.step(x, xd, 0.0, 0.01).unwrap();
+            tp.push(s.elapsed().as_secs_f64() * 1e3);
+            let s = Instant::now();
+            nodes += miqp.step(x, xd, 0.0, 0.01).unwrap().miqp_nodes;
+            tm.push(s.elapsed().as_secs_f64() * 1e3);
+        }
+        let stats = |t: &mut Vec<f64>| {
+            t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+            (q(0.5), q(0.99), t[t.len() - 1])
+        };
+        let (p, m) = (stats(&mut tp), stats(&mut tm));
+        println!("side by side (400 interleaved calls, Riccati QP):");
+        println!("  c3plus   p50 {:8.3} ms  p99 {:8.3} ms  max {:8.3} ms", p.0, p.1, p.2);
+        println!(
+            "  miqp     p50 {:8.3} ms  p99 {:8.3} ms  max {:8.3} ms  ({:.1} nodes per call)",
+            m.0,
+            m.1,
+            m.2,
+            nodes as f64 / 400.0
+        );
+        println!("  miqp / c3plus: p50 {:.2}x  p99 {:.2}x", m.0 / p.0, m.1 / p.1);
+    }
+    // The clarabel branch-and-bound reference: the same ADMM (Riccati QP), every projection a
+    // best-first B&B over clarabel relaxations. One pass over the states (it is slow).
+    let (ctl, calls) = support::call_inputs();
+    let opts = ctl.solver().options().clone();
+    let (n, m, p) = (19, ctl.lcs().m(), 3);
+    let w = support::projection_weights(&opts);
+    let mut replay = support::Replay::new(&opts, n, m, p);
+    let mut nodes = 0usize;
+    let mut run = |i: usize, nodes: &mut usize| {
+        let inp = &calls[i % calls.len()];
+        replay.call(inp, |_, _, t, d| {
+            let inst = Instance::from_lcs(&inp.lcs, &w, t, opts.miqp.big_m, opts.miqp.box_bound);
+            let r = clarabel_branch_and_bound(&inst, f64::INFINITY, 1e-9, opts.miqp.max_nodes);
+            *nodes += r.nodes;
+            d.copy_from_slice(r.y.expect("a feasible projection").as_slice());
+        })
+    };
+    percentiles_n("c3_step_tray_N5/miqp_clarabel_bb", calls.len(), |k| {
+        run(k, &mut nodes);
+    });
+    println!("  clarabel B&B: {:.0} nodes per C3 call (10 projections)", nodes as f64 / calls.len() as f64);
+    let mut i = 0usize;
+    g.sample_size(10);
+    g.bench_function("miqp_clarabel_bb", |b| {
+        b.iter(|| {
+            i += 1;
+            run(i, &mut nodes)
+        })
+    });
     g.finish();
 
     let mut g = c.benchmark_group("c3plus_riccati_horizon");

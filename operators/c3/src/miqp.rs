@@ -94,10 +94,14 @@ pub(crate) struct NodeQp {
     pub(crate) big_m: f64,
     pub(crate) box_bound: f64,
     target: Vec<f64>,
+    /// `K t`.
+    kt: Vec<f64>,
     /// Current primal iterate and `K y` (without `c`).
     pub(crate) y: Vec<f64>,
     ky: Vec<f64>,
     active: Vec<usize>,
+    /// The active rows, oriented (cached: fixed while a row is active).
+    rows: Vec<Row>,
     sign: Vec<f64>,
     mult: Vec<f64>,
     is_eq: Vec<bool>,
@@ -136,9 +140,11 @@ impl NodeQp {
             big_m: 1.0e5,
             box_bound: 100.0,
             target: vec![0.0; nz],
+            kt: vec![0.0; m],
             y: vec![0.0; nz],
             ky: vec![0.0; m],
             active: Vec::with_capacity(cap),
+            rows: Vec::with_capacity(cap),
             sign: Vec::with_capacity(cap),
             mult: Vec::with_capacity(cap),
             is_eq: Vec::with_capacity(cap),
@@ -194,8 +200,18 @@ impl NodeQp {
         }
     }
 
+    /// Sets the target `t` (nz) of the following solves (after [`Self::set_k`]).
     pub(crate) fn set_target(&mut self, t: &[f64]) {
         self.target.copy_from_slice(t);
+        self.y.copy_from_slice(t);
+        self.ky_from_y();
+        self.kt.copy_from_slice(&self.ky);
+    }
+
+    /// `y = t`, `K y = K t`.
+    fn reset_to_target(&mut self) {
+        self.y.copy_from_slice(&self.target);
+        self.ky.copy_from_slice(&self.kt);
     }
 
     /// `eta_j` at the current iterate.
@@ -299,8 +315,19 @@ impl NodeQp {
         s
     }
 
-    fn active_row(&self, q: usize, state: &[u8]) -> Row {
-        self.row(self.active[q], state).scaled(self.sign[q])
+    #[inline]
+    fn active_row(&self, q: usize, _state: &[u8]) -> Row {
+        self.rows[q]
+    }
+
+    fn push_active(&mut self, id: usize, sign: f64, mult: f64, eq: bool, state: &[u8]) {
+        let row = self.row(id, state).scaled(sign);
+        self.active.push(id);
+        self.rows.push(row);
+        self.sign.push(sign);
+        self.mult.push(mult);
+        self.is_eq.push(eq);
+        self.in_active[id] = true;
     }
 
     /// Adds `coef * H^-1 a` to `z` and `coef * K H^-1 a` to `kz`.
@@ -331,6 +358,7 @@ impl NodeQp {
             self.in_active[a] = false;
         }
         self.active.clear();
+        self.rows.clear();
         self.sign.clear();
         self.mult.clear();
         self.is_eq.clear();
@@ -341,6 +369,7 @@ impl NodeQp {
         let k = self.active.len();
         let cap = self.cap;
         let id = self.active.remove(pos);
+        self.rows.remove(pos);
         self.in_active[id] = false;
         self.sign.remove(pos);
         self.mult.remove(pos);
@@ -470,11 +499,7 @@ impl NodeQp {
                     self.l[k * cap + q] = self.fwd[q];
                 }
                 self.l[k * cap + k] = apz.sqrt();
-                self.active.push(id);
-                self.sign.push(sign);
-                self.mult.push(up);
-                self.is_eq.push(eq);
-                self.in_active[id] = true;
+                self.push_active(id, sign, up, eq, state);
                 return Ok(());
             }
             self.drop_active(jmin);
@@ -496,23 +521,21 @@ impl NodeQp {
     /// the factor is not positive definite.
     pub(crate) fn restore(&mut self, rec: &ActiveSetRecord, state: &[u8]) -> bool {
         self.clear_active();
-        self.y.copy_from_slice(&self.target);
+        self.reset_to_target();
         self.z.fill(0.0);
         self.kz.fill(0.0);
         for q in 0..rec.ids.len() {
             let id = rec.ids[q];
-            self.active.push(id);
-            self.sign.push(rec.sign[q]);
-            self.mult.push(rec.mult[q]);
-            self.is_eq.push(self.is_equality(id, state));
-            self.in_active[id] = true;
-            let a = self.row(id, state).scaled(rec.sign[q]);
+            self.push_active(id, rec.sign[q], rec.mult[q], self.is_equality(id, state), state);
+            let a = self.rows[q];
             self.accumulate(&a, rec.mult[q]);
         }
         for i in 0..self.nz {
             self.y[i] += self.z[i];
         }
-        self.ky_from_y();
+        for j in 0..self.m {
+            self.ky[j] += self.kz[j];
+        }
         let ok = self.refactor(state);
         if !ok {
             self.clear_active();
@@ -555,14 +578,53 @@ impl NodeQp {
         true
     }
 
+    /// The most violated inequality that is not active (`NONE` if all hold within `tol_feas`).
+    /// Slacks by row kind: `lambda_j`, `eta_j`, the upper row (`M - lambda_j - eta_j` free,
+    /// `M - eta_j` lambda zero, `M - lambda_j` eta zero), `y_i + box`, `box - y_i`.
+    fn most_violated(&self, state: &[u8]) -> usize {
+        let (n, m, nz) = (self.n, self.m, self.nz);
+        let mut p = NONE;
+        let mut smin = -self.tol_feas;
+        let mut consider = |id: usize, s: f64, p: &mut usize| {
+            if s < smin && !self.in_active[id] {
+                smin = s;
+                *p = id;
+            }
+        };
+        for j in 0..m {
+            let (lam, eta) = (self.y[n + j], self.ky[j] + self.c[j]);
+            let st = state[j];
+            if st != LAMBDA_ZERO {
+                consider(j, lam, &mut p);
+            }
+            if st != ETA_ZERO {
+                consider(m + j, eta, &mut p);
+            }
+            let up = match st {
+                FREE => self.big_m - lam - eta,
+                LAMBDA_ZERO => self.big_m - eta,
+                _ => self.big_m - lam,
+            };
+            consider(2 * m + j, up, &mut p);
+        }
+        let b = self.box_bound;
+        for i in 0..nz {
+            let yi = self.y[i];
+            if yi.abs() > b {
+                consider(3 * m + i, yi + b, &mut p);
+                consider(3 * m + nz + i, b - yi, &mut p);
+            }
+        }
+        p
+    }
+
     /// Solves the node `state`. With [`Start::Continue`] the workspace must hold an optimum of a
     /// node whose constraints the node's include (a parent), with the same upper rows active.
     pub(crate) fn solve(&mut self, state: &[u8], start: Start) -> NodeStatus {
         self.iterations = 0;
         if start == Start::Cold {
             self.clear_active();
-            self.y.copy_from_slice(&self.target);
-            self.ky_from_y();
+            self.reset_to_target();
         }
         let m = self.m;
         // Equalities: mark those already active, add the others.
@@ -584,21 +646,8 @@ impl NodeQp {
                 return st;
             }
         }
-        let ncons = 3 * m + 2 * self.nz;
         loop {
-            let mut p = NONE;
-            let mut smin = -self.tol_feas;
-            for id in 0..ncons {
-                if self.in_active[id] || self.is_equality(id, state) {
-                    continue;
-                }
-                let a = self.row(id, state);
-                let s = self.slack(&a);
-                if s < smin {
-                    smin = s;
-                    p = id;
-                }
-            }
+            let p = self.most_violated(state);
             if p == NONE {
                 // Equalities skipped as dependent must still hold.
                 for j in 0..m {

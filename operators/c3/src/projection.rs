@@ -10,10 +10,13 @@
 //!   exactly by depth-first branch and bound over the pairs. Node relaxations (b in [0, 1], i.e.
 //!   `lambda_j, eta_j >= 0, lambda_j + eta_j <= M` for free pairs) are exact QPs
 //!   (`miqp.rs`: Goldfarb-Idnani in constraint space, warm-started from the parent's
-//!   optimum). The incumbent is seeded by the caller's previous mode. Each child is bounded before
+//!   optimum). Each child is bounded before
 //!   it is solved by one dual step from its parent's optimum: fixing a side `a' y = b` violated by
 //!   `s` raises the optimum by at least `s^2 / (2 a' H^-1 a)` (H = 2 W); the branching pair is the
-//!   one whose cheaper side raises this bound most, and the cheaper side is explored first.
+//!   one whose cheaper side raises this bound most, and the cheaper side is explored first. The
+//!   caller's previous mode (the seed) is only a last resort at the node limit: on the tray knots
+//!   the search needs 2-14 nodes, and starting the root from the seed's active set or diving
+//!   along the seed's sides was measured slower (the previous call's modes are another state's).
 
 use crate::lcs::Lcs;
 use crate::miqp::{ActiveSetRecord, ETA_ZERO, FREE, LAMBDA_ZERO, NodeQp, NodeStatus, Start};
@@ -63,7 +66,7 @@ pub struct MiqpProjection {
     pub box_bound: f64,
     /// Node limit.
     pub max_nodes: usize,
-    /// Nodes (node QPs solved, the seed included) of the last projection.
+    /// Nodes (node QPs solved) of the last projection.
     pub nodes: usize,
     /// Node-QP iterations (constraint adds and drops) of the last projection.
     pub qp_iterations: usize,
@@ -153,9 +156,12 @@ impl MiqpProjection {
     }
 
     /// Projects `target` (nz) into `out` (nz). `mode` (m, `b_j` as 0/1: 1 = `lambda_j = 0`)
-    /// receives the optimal mode; if `seed`, its content on entry seeds the incumbent (warm start).
-    /// Returns the status and the objective `|out - target|^2_W`. [`MiqpStatus::NodeLimit`] also
-    /// covers a node QP that did not converge (the point returned is then not proven optimal).
+    /// receives the optimal mode; if `seed`, its content on entry is the fallback mode at the node
+    /// limit (the answer otherwise does not depend on it). Returns the status and the objective `|out - target|^2_W`.
+    /// [`MiqpStatus::NodeLimit`] also covers a node QP that did not converge: the point returned is
+    /// then feasible but not proven optimal (if the search found none, the seed's mode, or else the
+    /// last relaxation rounded pair by pair, is solved as a last resort).
+    /// [`MiqpStatus::Infeasible`]: no feasible point found (proven when the node limit was not hit).
     pub fn project(&mut self, target: &[f64], out: &mut [f64], mode: &mut [u8], seed: bool) -> (MiqpStatus, f64) {
         let m = self.m;
         debug_assert!(target.len() == self.nz && out.len() == self.nz && mode.len() == m);
@@ -168,18 +174,6 @@ impl MiqpProjection {
         self.qp_iterations = 0;
         let tol = 1e-9;
         let prune = |bound: f64, inc: f64| bound >= inc - tol * (1.0 + inc.abs());
-        if seed {
-            for j in 0..m {
-                self.node_state[j] = if mode[j] == 1 { LAMBDA_ZERO } else { ETA_ZERO };
-            }
-            self.nodes += 1;
-            let st = self.qp.solve(&self.node_state, Start::Cold);
-            self.qp_iterations += self.qp.iterations;
-            if st == NodeStatus::Solved {
-                incumbent = self.qp.objective();
-                self.take_incumbent();
-            }
-        }
         // Depth-first branch and bound; `current` is the serial of the node whose optimum the
         // node QP workspace holds.
         self.stack_state.clear();
@@ -258,14 +252,35 @@ impl MiqpProjection {
                 self.take_incumbent();
                 continue;
             }
-            // Push the costlier side first (explored last, from a saved copy of this optimum).
-            let (first, second, b_first, b_second) = if gain_l <= gain_e {
+            // Push the side to explore last first (it restarts from a saved copy of this optimum):
+            // the seed's side is explored first, else the cheaper side.
+            let lambda_first = gain_l <= gain_e;
+            let (first, second, b_first, b_second) = if lambda_first {
                 (ETA_ZERO, LAMBDA_ZERO, obj + gain_e, obj + gain_l)
             } else {
                 (LAMBDA_ZERO, ETA_ZERO, obj + gain_l, obj + gain_e)
             };
             self.push_child(jb, first, b_first, serial, true);
             self.push_child(jb, second, b_second, serial, false);
+        }
+        if !incumbent.is_finite() && status == MiqpStatus::NodeLimit {
+            // Last resort: the seed's mode, or the last relaxation rounded pair by pair.
+            for j in 0..m {
+                self.node_state[j] = if seed {
+                    if mode[j] == 1 { LAMBDA_ZERO } else { ETA_ZERO }
+                } else if self.qp.lambda(j) <= self.qp.eta(j) {
+                    LAMBDA_ZERO
+                } else {
+                    ETA_ZERO
+                };
+            }
+            self.nodes += 1;
+            let st = self.qp.solve(&self.node_state, Start::Cold);
+            self.qp_iterations += self.qp.iterations;
+            if st == NodeStatus::Solved {
+                incumbent = self.qp.objective();
+                self.take_incumbent();
+            }
         }
         if !incumbent.is_finite() {
             return (MiqpStatus::Infeasible, f64::INFINITY);

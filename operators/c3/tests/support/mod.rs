@@ -3,10 +3,12 @@
 //! its LCS, `x0` and `u_bar`, then the C3 ADMM replayed here with the public Riccati QP so that
 //! the projection targets `t = z + w` of every knot and iteration can be collected. The replay's
 //! own projection is the crate's MIQP (it only decides the later targets; the tests check every
-//! collected knot against oracles that share no code with it).
+//! collected knot against oracles that share no code with it). Test crates using it also declare
+//! `mod common;` (the clarabel oracle).
 #![allow(dead_code)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod clarabel_bb;
 pub mod old_miqp;
 
 use nalgebra::{DMatrix, DVector};
@@ -91,54 +93,74 @@ pub struct TrayKnots {
     pub knots: Vec<Knot>,
 }
 
-/// Collects the projection problems of one C3 call per bench state.
-pub fn tray_knots() -> TrayKnots {
-    let mut p = params();
-    p.projection = ProjectionKind::Miqp;
-    p.qp_backend = QpBackend::Riccati;
-    let mut ctl = C3Controller::new(p, Scene::tray_supports()).unwrap();
-    let opts = ctl.solver().options().clone();
-    let (n, m, pu) = (ctl.lcs().n(), ctl.lcs().m(), ctl.lcs().p());
-    let nh = opts.qp.horizon;
-    let weights = projection_weights(&opts);
-    let mut mq = MiqpProjection::new(n, m, pu, opts.miqp.big_m, opts.miqp.box_bound, opts.miqp.max_nodes);
-    mq.set_weights(&weights);
-    let mut riccati = RiccatiQp::new(n, m, pu, &opts.qp);
-    let mut out = TrayKnots { n, m, p: pu, opts: opts.clone(), weights, lcs: vec![], knots: vec![] };
-    let nz = n + m + pu;
-    for (x, xd) in states() {
-        let u_bar = ctl.solver().u_bar().clone();
-        let plan = ctl.step(&x, &xd, 0.0, 0.01).unwrap();
-        let x0 = plan.x0.clone();
-        let lcs = ctl.lcs().clone();
-        let x_des = DVector::from_column_slice(&xd);
-        riccati.set_lcs(&lcs, &opts.qp);
-        mq.set_lcs(&lcs);
+/// One C3 call's inputs at a bench state, as the controller saw them.
+pub struct CallInput {
+    pub lcs: Lcs,
+    pub x0: DVector<f64>,
+    pub x_des: DVector<f64>,
+    pub u_bar: DMatrix<f64>,
+}
+
+/// The C3 ADMM of `admm.rs` (MIQP variant: consensus on `[x; lambda; u]`) with the Riccati QP
+/// and any per-knot projection `project(target, out)`.
+pub struct Replay {
+    pub opts: AdmmOptions,
+    riccati: RiccatiQp,
+    z: QpSolution,
+    n: usize,
+    m: usize,
+    p: usize,
+}
+
+impl Replay {
+    pub fn new(opts: &AdmmOptions, n: usize, m: usize, p: usize) -> Replay {
+        let nh = opts.qp.horizon;
+        Replay {
+            opts: opts.clone(),
+            riccati: RiccatiQp::new(n, m, p, &opts.qp),
+            z: QpSolution::zeros(n, m, p, nh),
+            n,
+            m,
+            p,
+        }
+    }
+
+    /// One C3 call; `project(iteration, knot, target, out)`. Returns the last projection's
+    /// `(lambda, u)` per knot (the plan's forces and inputs), m x N and p x N.
+    pub fn call(
+        &mut self,
+        inp: &CallInput,
+        mut project: impl FnMut(usize, usize, &[f64], &mut [f64]),
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (n, m, pu, opts) = (self.n, self.m, self.p, &self.opts);
+        let nh = opts.qp.horizon;
+        let nz = n + m + pu;
+        self.riccati.set_lcs(&inp.lcs, &opts.qp);
         let mut dx = DMatrix::zeros(n, nh);
         for k in 0..nh {
-            dx.column_mut(k).copy_from(&x0);
+            dx.column_mut(k).copy_from(&inp.x0);
         }
         let (mut dl, mut du) = (DMatrix::zeros(m, nh), DMatrix::zeros(pu, nh));
         let (mut wx, mut wl, mut wu) = (DMatrix::zeros(n, nh), DMatrix::zeros(m, nh), DMatrix::zeros(pu, nh));
         let te = DMatrix::zeros(m, nh);
-        let mut z = QpSolution::zeros(n, m, pu, nh);
         let mut g = 1.0;
+        let (mut t, mut d) = (vec![0.0; nz], vec![0.0; nz]);
         for it in 0..opts.admm_iterations {
             let (tx, tl, tu) = (&dx - &wx, &dl - &wl, &du - &wu);
-            let inp = QpInput {
-                lcs: &lcs,
-                x0: &x0,
-                x_des: &x_des,
-                u_bar: &u_bar,
+            let qi = QpInput {
+                lcs: &inp.lcs,
+                x0: &inp.x0,
+                x_des: &inp.x_des,
+                u_bar: &inp.u_bar,
                 g_scale: g,
                 t_x: &tx,
                 t_lambda: &tl,
                 t_u: &tu,
                 t_eta: &te,
             };
-            assert_eq!(riccati.solve(&opts.qp, &inp, &mut z), QpStatus::Solved);
+            assert_eq!(self.riccati.solve(&opts.qp, &qi, &mut self.z), QpStatus::Solved);
+            let z = &self.z;
             for k in 0..nh {
-                let mut t = vec![0.0; nz];
                 for i in 0..n {
                     t[i] = z.x[(i, k)] + wx[(i, k)];
                 }
@@ -148,9 +170,7 @@ pub fn tray_knots() -> TrayKnots {
                 for i in 0..pu {
                     t[n + m + i] = z.u[(i, k)] + wu[(i, k)];
                 }
-                let mut d = vec![0.0; nz];
-                let mut mode = vec![0u8; m];
-                mq.project(&t, &mut d, &mut mode, false);
+                project(it, k, &t, &mut d);
                 for i in 0..n {
                     dx[(i, k)] = d[i];
                 }
@@ -160,7 +180,6 @@ pub fn tray_knots() -> TrayKnots {
                 for i in 0..pu {
                     du[(i, k)] = d[n + m + i];
                 }
-                out.knots.push(Knot { lcs: out.lcs.len(), iteration: it, knot: k, target: t });
             }
             let rho = opts.rho;
             wx = (&wx + z.x.columns(0, nh) - &dx) / rho;
@@ -168,7 +187,51 @@ pub fn tray_knots() -> TrayKnots {
             wu = (&wu + z.u.columns(0, nh) - &du) / rho;
             g *= rho;
         }
-        out.lcs.push(lcs);
+        (dl, du)
+    }
+}
+
+/// The MIQP controller of the paper's tray parameters.
+pub fn miqp_controller() -> C3Controller {
+    let mut p = params();
+    p.projection = ProjectionKind::Miqp;
+    p.qp_backend = QpBackend::Riccati;
+    C3Controller::new(p, Scene::tray_supports()).unwrap()
+}
+
+/// One C3 call's inputs per bench state (each state stepped once through a MIQP controller, in
+/// order, so `u_bar` is the previous state's).
+pub fn call_inputs() -> (C3Controller, Vec<CallInput>) {
+    let mut ctl = miqp_controller();
+    let mut out = vec![];
+    for (x, xd) in states() {
+        let u_bar = ctl.solver().u_bar().clone();
+        let plan = ctl.step(&x, &xd, 0.0, 0.01).unwrap();
+        let x0 = plan.x0.clone();
+        out.push(CallInput { lcs: ctl.lcs().clone(), x0, x_des: DVector::from_column_slice(&xd), u_bar });
+    }
+    (ctl, out)
+}
+
+/// Collects the projection problems of one C3 call per bench state.
+pub fn tray_knots() -> TrayKnots {
+    let (ctl, calls) = call_inputs();
+    let opts = ctl.solver().options().clone();
+    let (n, m, pu) = (ctl.lcs().n(), ctl.lcs().m(), ctl.lcs().p());
+    let weights = projection_weights(&opts);
+    let mut mq = MiqpProjection::new(n, m, pu, opts.miqp.big_m, opts.miqp.box_bound, opts.miqp.max_nodes);
+    mq.set_weights(&weights);
+    let mut replay = Replay::new(&opts, n, m, pu);
+    let mut out = TrayKnots { n, m, p: pu, opts: opts.clone(), weights, lcs: vec![], knots: vec![] };
+    for (c, inp) in calls.into_iter().enumerate() {
+        mq.set_lcs(&inp.lcs);
+        let mut mode = vec![0u8; m];
+        let knots = &mut out.knots;
+        replay.call(&inp, |it, k, t, d| {
+            mq.project(t, d, &mut mode, false);
+            knots.push(Knot { lcs: c, iteration: it, knot: k, target: t.to_vec() });
+        });
+        out.lcs.push(inp.lcs);
     }
     out
 }
