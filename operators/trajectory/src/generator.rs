@@ -21,6 +21,25 @@ pub struct TrajectoryParams {
     /// carries the disk, so passing `u` straight through pushes 3.63 N too hard (the paper's
     /// code does). Default `[0, 0, -0.37 * 9.81]`; `[0, 0, 0]` reproduces the paper's code.
     pub ee_weight_n: [f64; 3],
+    /// A plan whose first knot lies more than this ahead of now is rejected (a clock or stamp
+    /// fault: it would never expire), s. Default 0.1.
+    pub max_plan_lead_s: f64,
+    /// Largest force on the EE (`|u|` at any knot) a plan may command, N. Default 50 (C3's input
+    /// box of the tray task allows at most 33.2).
+    pub max_force_n: f64,
+    /// Every knot's EE position must lie in this box (world, m), else the plan is rejected.
+    /// Default none.
+    pub ee_box: Option<EeBox>,
+}
+
+/// An axis-aligned box in world, m.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EeBox {
+    /// Lower corner `[x, y, z]`, m.
+    pub min: [f64; 3],
+    /// Upper corner `[x, y, z]`, m.
+    pub max: [f64; 3],
 }
 
 /// The EE disk's weight in world, N (0.37 kg, `models/panda_with_disk.urdf`).
@@ -28,7 +47,15 @@ pub const EE_DISK_WEIGHT_N: [f64; 3] = [0.0, 0.0, -0.37 * 9.81];
 
 impl Default for TrajectoryParams {
     fn default() -> Self {
-        Self { max_plan_age_s: 0.3, solve_time_filter: 0.95, shift_by_solve_time: true, ee_weight_n: EE_DISK_WEIGHT_N }
+        Self {
+            max_plan_age_s: 0.3,
+            solve_time_filter: 0.95,
+            shift_by_solve_time: true,
+            ee_weight_n: EE_DISK_WEIGHT_N,
+            max_plan_lead_s: 0.1,
+            max_force_n: 50.0,
+            ee_box: None,
+        }
     }
 }
 
@@ -41,6 +68,47 @@ pub enum PlanError {
     Shape { x: usize, u: usize, max: usize },
     #[error("plan field `{field}` is not finite (or dt <= 0); the plan was dropped and the previous one is kept")]
     NotFinite { field: &'static str },
+    #[error("plan starts {lead_s:.3} s in the future (limit max_plan_lead_s); its stamp or a clock is wrong")]
+    FromTheFuture { lead_s: f64 },
+    #[error("plan is {age_s:.3} s old on arrival (limit max_plan_age_s)")]
+    TooOld { age_s: f64 },
+    #[error("plan is not newer than the one being followed (reordered or replayed)")]
+    OutOfOrder,
+    #[error("plan knot {knot}: EE position {value:.3} m on axis {axis} is outside ee_box")]
+    OutsideEeBox { knot: usize, axis: usize, value: f64 },
+    #[error("plan knot {knot}: force {norm_n:.1} N exceeds max_force_n")]
+    ForceLimit { knot: usize, norm_n: f64 },
+}
+
+/// Why plans were rejected: one counter per [`PlanError`] kind, in [`PlanError::KINDS`] order.
+pub type RejectionCounts = [u64; PlanError::KINDS.len()];
+
+impl PlanError {
+    /// The kinds of rejection, as reported (`snake_case`).
+    pub const KINDS: [&'static str; 8] = [
+        "bad_param",
+        "shape",
+        "not_finite",
+        "from_the_future",
+        "too_old",
+        "out_of_order",
+        "outside_ee_box",
+        "force_limit",
+    ];
+
+    /// Index of this error's kind in [`Self::KINDS`].
+    pub fn kind(&self) -> usize {
+        match self {
+            PlanError::Param { .. } => 0,
+            PlanError::Shape { .. } => 1,
+            PlanError::NotFinite { .. } => 2,
+            PlanError::FromTheFuture { .. } => 3,
+            PlanError::TooOld { .. } => 4,
+            PlanError::OutOfOrder => 5,
+            PlanError::OutsideEeBox { .. } => 6,
+            PlanError::ForceLimit { .. } => 7,
+        }
+    }
 }
 
 impl TrajectoryParams {
@@ -62,6 +130,20 @@ impl TrajectoryParams {
         }
         if let Some(&w) = self.ee_weight_n.iter().find(|w| !w.is_finite()) {
             return Err(PlanError::Param { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
+        }
+        for (field, value) in [("max_plan_lead_s", self.max_plan_lead_s), ("max_force_n", self.max_force_n)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(PlanError::Param { field, value, rule: "must be a positive number" });
+            }
+        }
+        if let Some(b) = &self.ee_box
+            && let Some(a) = (0..3).find(|&a| !(b.min[a].is_finite() && b.max[a].is_finite() && b.min[a] < b.max[a]))
+        {
+            return Err(PlanError::Param {
+                field: "ee_box",
+                value: b.min[a],
+                rule: "needs finite min < max on every axis",
+            });
         }
         Ok(())
     }
@@ -101,7 +183,8 @@ pub struct TrajectoryGenerator {
     has_hold: bool,
     plan_state_time_s: f64,
     filtered_solve_s: Option<f64>,
-    plans_rejected: u64,
+    plans_accepted: u64,
+    rejected: RejectionCounts,
 }
 
 /// Gap below which a plan knot is considered to coincide with the switch knot, s.
@@ -117,7 +200,8 @@ impl TrajectoryGenerator {
             has_hold: false,
             plan_state_time_s: f64::NEG_INFINITY,
             filtered_solve_s: None,
-            plans_rejected: 0,
+            plans_accepted: 0,
+            rejected: [0; PlanError::KINDS.len()],
         })
     }
 
@@ -130,8 +214,19 @@ impl TrajectoryGenerator {
         self.filtered_solve_s.unwrap_or(0.0)
     }
 
+    /// Plans rejected, all reasons.
     pub fn plans_rejected(&self) -> u64 {
-        self.plans_rejected
+        self.rejected.iter().sum()
+    }
+
+    /// Plans rejected per reason ([`PlanError::KINDS`]).
+    pub fn rejections(&self) -> &RejectionCounts {
+        &self.rejected
+    }
+
+    /// Plans taken.
+    pub fn plans_accepted(&self) -> u64 {
+        self.plans_accepted
     }
 
     /// The trajectory as it is now (after the last [`update`](Self::update) or plan).
@@ -141,12 +236,16 @@ impl TrajectoryGenerator {
 
     /// Takes a new plan at time `t_now_s`. The new trajectory starts from the current command
     /// (position, velocity, force) so the switch is continuous; plan knots at or before `t_now_s`
-    /// are dropped. A bad plan is rejected and counted; the previous trajectory stays.
+    /// are dropped. A plan is checked at the door: its shape, finite values, its age both ways
+    /// (from the future, or already older than `max_plan_age_s`), newer than the plan being
+    /// followed, every knot's force within `max_force_n` and EE position within `ee_box`. A bad
+    /// plan is rejected and counted by reason; the previous trajectory stays.
     pub fn on_plan(&mut self, plan: &PlanView<'_>, t_now_s: f64) -> Result<(), PlanError> {
-        if let Err(e) = check_plan(plan) {
-            self.plans_rejected += 1;
+        if let Err(e) = check_plan(plan).and_then(|()| self.check_admission(plan, t_now_s)) {
+            self.rejected[e.kind()] += 1;
             return Err(e);
         }
+        self.plans_accepted += 1;
         let a = self.params.solve_time_filter;
         let tau = match self.filtered_solve_s {
             None => plan.solve_time_s,
@@ -204,6 +303,36 @@ impl TrajectoryGenerator {
     /// The command at `t_now_s` (call after [`update`](Self::update)).
     pub fn sample(&self, t_now_s: f64) -> EeSample {
         self.traj.evaluate(t_now_s)
+    }
+
+    /// The checks against now, the plan being followed and the limits.
+    fn check_admission(&self, plan: &PlanView<'_>, t_now_s: f64) -> Result<(), PlanError> {
+        let p = &self.params;
+        let age_s = t_now_s - plan.t_state_s;
+        if -age_s > p.max_plan_lead_s {
+            return Err(PlanError::FromTheFuture { lead_s: -age_s });
+        }
+        if age_s > p.max_plan_age_s {
+            return Err(PlanError::TooOld { age_s });
+        }
+        if self.mode != TrajectoryMode::NoPlan && plan.t_state_s <= self.plan_state_time_s {
+            return Err(PlanError::OutOfOrder);
+        }
+        for (knot, u) in plan.u.iter().enumerate() {
+            let norm_n = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            if norm_n > p.max_force_n {
+                return Err(PlanError::ForceLimit { knot, norm_n });
+            }
+        }
+        if let Some(b) = &p.ee_box {
+            for (knot, x) in plan.x.iter().enumerate() {
+                let pe = x.p_ee();
+                if let Some(axis) = (0..3).find(|&a| pe[a] < b.min[a] || pe[a] > b.max[a]) {
+                    return Err(PlanError::OutsideEeBox { knot, axis, value: pe[axis] });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The force on the environment for C3's input `u` (force on the EE body).
@@ -390,5 +519,50 @@ mod tests {
         assert_eq!(*g.trajectory(), kept);
         assert!(TrajectoryGenerator::new(TrajectoryParams { solve_time_filter: 1.0, ..Default::default() }).is_err());
         assert!(TrajectoryGenerator::new(TrajectoryParams { max_plan_age_s: f64::NAN, ..Default::default() }).is_err());
+    }
+
+    #[test]
+    fn plans_are_checked_at_the_door_and_counted_by_reason() {
+        let p = TrajectoryParams {
+            ee_box: Some(EeBox { min: [0.3, -0.2, 0.3], max: [0.7, 0.2, 0.8] }),
+            ..Default::default()
+        };
+        let mut g = TrajectoryGenerator::new(p).unwrap();
+        let (x, u) = plan(0.5, 0.1, 10.0);
+        fn view<'a>(t: f64, x: &'a [[f64; 19]], u: &'a [[f64; 3]]) -> PlanView<'a> {
+            PlanView { t_state_s: t, dt_s: 0.075, solve_time_s: 0.0, x, u }
+        }
+        g.on_plan(&view(1.0, &x, &u), 1.0).unwrap();
+        let kept = *g.trajectory();
+        // From the future (0.2 s ahead, limit 0.1): it would never expire.
+        assert!(matches!(g.on_plan(&view(1.3, &x, &u), 1.1), Err(PlanError::FromTheFuture { .. })));
+        // Already too old on arrival.
+        assert!(matches!(g.on_plan(&view(1.05, &x, &u), 1.4), Err(PlanError::TooOld { .. })));
+        // Not newer than the plan being followed (replayed / reordered).
+        assert_eq!(g.on_plan(&view(1.0, &x, &u), 1.01), Err(PlanError::OutOfOrder));
+        assert_eq!(g.on_plan(&view(0.99, &x, &u), 1.01), Err(PlanError::OutOfOrder));
+        // A force of 1e6 N, an EE outside the box.
+        let mut big = u.clone();
+        big[2][2] = -1e6;
+        assert!(matches!(g.on_plan(&view(1.02, &x, &big), 1.02), Err(PlanError::ForceLimit { knot: 2, .. })));
+        let mut far = x.clone();
+        far[3][0] = 1.5;
+        assert!(matches!(
+            g.on_plan(&view(1.02, &far, &u), 1.02),
+            Err(PlanError::OutsideEeBox { knot: 3, axis: 0, .. })
+        ));
+        assert_eq!(*g.trajectory(), kept, "every rejected plan left the trajectory alone");
+        assert_eq!(g.plans_accepted(), 1);
+        let by = |k: &str| g.rejections()[PlanError::KINDS.iter().position(|n| *n == k).unwrap()];
+        assert_eq!(
+            [by("from_the_future"), by("too_old"), by("out_of_order"), by("force_limit"), by("outside_ee_box")],
+            [1, 1, 2, 1, 1]
+        );
+        assert_eq!(g.plans_rejected(), 6);
+        // A good newer plan is taken.
+        g.on_plan(&view(1.02, &x, &u), 1.03).unwrap();
+        assert_eq!(g.plans_accepted(), 2);
+        let bad = TrajectoryParams { max_force_n: 0.0, ..Default::default() };
+        assert!(TrajectoryGenerator::new(bad).is_err());
     }
 }

@@ -13,6 +13,8 @@
 //! - a new plan starts from the commanded position and velocity of the old one at the switch
 //!   time, so the position command never jumps; the force at the switch is the new plan's (its
 //!   first input is what C3 wants applied now);
+//! - plans are checked at the door (shape, finite, age both ways, newer than the current one,
+//!   force and EE-position bounds) and rejections counted by reason;
 //! - when the newest plan is older than `max_plan_age_s` it holds the last commanded position with
 //!   zero velocity and zero force feed-forward, and resumes when plans return.
 //!
@@ -23,5 +25,8 @@ mod hermite;
 #[cfg(feature = "operator")]
 pub mod operator;
 
-pub use generator::{EE_DISK_WEIGHT_N, PlanError, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+pub use generator::{
+    EE_DISK_WEIGHT_N, EeBox, PlanError, PlanView, RejectionCounts, TrajectoryGenerator, TrajectoryMode,
+    TrajectoryParams,
+};
 pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};

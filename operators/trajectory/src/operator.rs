@@ -3,7 +3,7 @@
 use crate::{EeTrajectory, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
 use palmflow_messages::{C3Plan, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory as EeTrajectoryMsg, LcsParts, LcsState};
 use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
 };
 
 const _: () = assert!(crate::EE_TRAJECTORY_MAX_KNOTS == EE_TRAJECTORY_MAX_KNOTS);
@@ -17,6 +17,13 @@ impl Params for TrajectoryParams {
             "must be in [0, 1)",
             self.solve_time_filter,
         );
+        check.positive("max_plan_lead_s", self.max_plan_lead_s);
+        check.positive("max_force_n", self.max_force_n);
+        if let Some(b) = &self.ee_box {
+            for a in 0..3 {
+                check.require(b.min[a] < b.max[a], &format!("ee_box.min[{a}]"), "must be below ee_box.max", b.min[a]);
+            }
+        }
     }
 }
 
@@ -96,5 +103,13 @@ impl Operator for TrajectoryOp {
         msg.seq = self.seq;
         to_message(&tr, hold, msg);
         Ok(())
+    }
+
+    /// Plans taken and rejected (by reason) at the door, for the run summary.
+    fn report(&mut self, _run: &RunEnd) -> Option<serde_json::Value> {
+        let g = &self.generator;
+        let rejected: serde_json::Map<String, serde_json::Value> =
+            crate::PlanError::KINDS.iter().zip(g.rejections()).map(|(k, n)| ((*k).to_string(), (*n).into())).collect();
+        Some(serde_json::json!({ "plans_accepted": g.plans_accepted(), "plans_rejected": rejected }))
     }
 }
