@@ -174,3 +174,64 @@ fn node_limit_returns_a_feasible_point_with_its_status() {
     assert_eq!(st, MiqpStatus::NodeLimit, "knot {i}");
     assert!(jr >= j - 1e-9 * (1.0 + j) && inst.violation(&out) < 1e-7, "knot {i}: {jr} vs optimum {j}");
 }
+
+#[test]
+fn plans_equal_the_previous_branch_and_bound_on_the_bench_states() {
+    // One C3 call per bench state with each projection: the plan's forces and inputs (the last
+    // projection's lambda and u) agree.
+    let (ctl, calls) = support::call_inputs();
+    let opts = ctl.solver().options().clone();
+    let (n, m, p) = (19, ctl.lcs().m(), 3);
+    let w = support::projection_weights(&opts);
+    let o = &opts.miqp;
+    let mut replay = support::Replay::new(&opts, n, m, p);
+    let mut new = MiqpProjection::new(n, m, p, o.big_m, o.box_bound, o.max_nodes);
+    let mut old = DasMiqp::new(n, m, p, o.big_m, o.box_bound, 100_000);
+    new.set_weights(&w);
+    old.set_weights(&w);
+    let mut mode = vec![0u8; m];
+    let mut worst: f64 = 0.0;
+    for (c, inp) in calls.iter().enumerate() {
+        new.set_lcs(&inp.lcs);
+        old.set_lcs(&inp.lcs);
+        let (la, ua) = replay.call(inp, |_, _, t, d| {
+            assert_eq!(new.project(t, d, &mut mode, false).0, MiqpStatus::Optimal);
+        });
+        let (lb, ub) = replay.call(inp, |_, _, t, d| {
+            assert_eq!(old.project(t, d, &mut mode, false).0, MiqpStatus::Optimal);
+        });
+        let d = (&la - &lb).amax().max((&ua - &ub).amax());
+        assert!(d < 1e-5 * (1.0 + la.amax()), "state {c}: plans differ by {d}");
+        worst = worst.max(d);
+    }
+    eprintln!("largest plan difference (lambda, u; LCS units): {worst:.2e}");
+}
+
+#[test]
+fn miqp_equals_brute_force_when_the_box_and_big_m_bind() {
+    // Reduced tray knots with a tight box and big-M, so that those rows are active.
+    let tk = tray_knots();
+    let (mut box_active, mut m_active, mut compared) = (0, 0, 0);
+    for i in (5..tk.knots.len()).step_by(20) {
+        let full = instance(&tk, i);
+        let mut inst = full.reduced(&ambiguous_pairs(&full, 7));
+        let lam_max = (0..inst.m).map(|j| inst.t[inst.n + j].abs()).fold(0.0, f64::max);
+        inst.big_m = 0.5 * lam_max.max(0.1);
+        inst.box_bound = 0.9 * inst.t.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let (j_bf, _) = inst.brute_force();
+        let (st, j, out, _, _) = solve(&inst, None, 100_000);
+        if !j_bf.is_finite() {
+            assert_eq!(st, MiqpStatus::Infeasible, "knot {i}: brute force finds no point");
+            continue;
+        }
+        compared += 1;
+        assert_eq!(st, MiqpStatus::Optimal, "knot {i}");
+        assert!(close(j, j_bf, 1e-7), "knot {i}: MIQP {j} vs brute force {j_bf}");
+        assert!(inst.violation(&out) < 1e-7, "knot {i}: violation {}", inst.violation(&out));
+        let eta = inst.eta(&out);
+        box_active += usize::from(out.iter().any(|v| v.abs() > inst.box_bound - 1e-7));
+        m_active += usize::from((0..inst.m).any(|j| out[inst.n + j].max(eta[j]) > inst.big_m - 1e-7));
+    }
+    assert!(compared >= 5, "{compared} knots compared");
+    assert!(box_active >= 2 && m_active >= 2, "box active in {box_active}, big-M in {m_active}");
+}
