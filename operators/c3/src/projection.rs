@@ -9,10 +9,10 @@
 //!   (`0 <= lambda_j <= M (1 - b_j)`, `0 <= eta_j <= M b_j`) and a box `|delta_i| <= box`, solved
 //!   exactly by depth-first branch and bound over the pairs. Node relaxations (b in [0, 1], i.e.
 //!   `lambda_j, eta_j >= 0, lambda_j + eta_j <= M` for free pairs) are exact QPs
-//!   (`miqp.rs`: Goldfarb-Idnani in constraint space, warm-started from the parent's
-//!   optimum). Each child is bounded before
-//!   it is solved by one dual step from its parent's optimum: fixing a side `a' y = b` violated by
-//!   `s` raises the optimum by at least `s^2 / (2 a' H^-1 a)` (H = 2 W); the branching pair is the
+//!   (`miqp.rs`: Goldfarb-Idnani in constraint space, warm-started from the parent's optimum).
+//!   Each child is bounded before it is solved by one dual step from its parent's optimum: fixing
+//!   a side `a' y = b` violated by `s` raises the optimum by at least `s^2 / (2 a' H^-1 a)`
+//!   (H = 2 W, the parent's multipliers kept); the branching pair is the
 //!   one whose cheaper side raises this bound most, and the cheaper side is explored first. The
 //!   caller's previous mode (the seed) is only a last resort at the node limit: on the tray knots
 //!   the search needs 2-14 nodes, and starting the root from the seed's active set or diving
@@ -33,9 +33,11 @@ pub fn c3plus_project(t_lambda: f64, t_eta: f64, w_lambda: f64, w_eta: f64) -> (
 pub enum MiqpStatus {
     /// Proven optimal.
     Optimal,
-    /// Node limit hit; the best feasible point found is returned.
+    /// Node limit hit, or a node QP did not converge: the best feasible point found is returned
+    /// (feasible, not proven optimal).
     NodeLimit,
-    /// No complementarity-feasible point within the box.
+    /// No complementarity-feasible point within the box (proven, unless the search was cut short
+    /// and the last-resort mode failed too).
     Infeasible,
 }
 
@@ -157,11 +159,9 @@ impl MiqpProjection {
 
     /// Projects `target` (nz) into `out` (nz). `mode` (m, `b_j` as 0/1: 1 = `lambda_j = 0`)
     /// receives the optimal mode; if `seed`, its content on entry is the fallback mode at the node
-    /// limit (the answer otherwise does not depend on it). Returns the status and the objective `|out - target|^2_W`.
-    /// [`MiqpStatus::NodeLimit`] also covers a node QP that did not converge: the point returned is
-    /// then feasible but not proven optimal (if the search found none, the seed's mode, or else the
-    /// last relaxation rounded pair by pair, is solved as a last resort).
-    /// [`MiqpStatus::Infeasible`]: no feasible point found (proven when the node limit was not hit).
+    /// limit (the answer otherwise does not depend on it). Returns the status and the objective
+    /// `|out - target|^2_W`. When the search is cut short without a feasible point, the seed's
+    /// mode (or else the last relaxation rounded pair by pair) is solved as a last resort.
     pub fn project(&mut self, target: &[f64], out: &mut [f64], mode: &mut [u8], seed: bool) -> (MiqpStatus, f64) {
         let m = self.m;
         debug_assert!(target.len() == self.nz && out.len() == self.nz && mode.len() == m);
@@ -252,10 +252,9 @@ impl MiqpProjection {
                 self.take_incumbent();
                 continue;
             }
-            // Push the side to explore last first (it restarts from a saved copy of this optimum):
-            // the seed's side is explored first, else the cheaper side.
-            let lambda_first = gain_l <= gain_e;
-            let (first, second, b_first, b_second) = if lambda_first {
+            // The cheaper side is explored first (it continues from this optimum); the other is
+            // pushed first with a saved copy of this optimum's active set.
+            let (first, second, b_first, b_second) = if gain_l <= gain_e {
                 (ETA_ZERO, LAMBDA_ZERO, obj + gain_e, obj + gain_l)
             } else {
                 (LAMBDA_ZERO, ETA_ZERO, obj + gain_l, obj + gain_e)
@@ -263,7 +262,7 @@ impl MiqpProjection {
             self.push_child(jb, first, b_first, serial, true);
             self.push_child(jb, second, b_second, serial, false);
         }
-        if !incumbent.is_finite() && status == MiqpStatus::NodeLimit {
+        if !incumbent.is_finite() && (status == MiqpStatus::NodeLimit || unresolved) {
             // Last resort: the seed's mode, or the last relaxation rounded pair by pair.
             for j in 0..m {
                 self.node_state[j] = if seed {
