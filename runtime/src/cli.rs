@@ -171,6 +171,9 @@ struct LaunchArgs {
     /// Stop after this much graph time (`10s`, `500ms`; sim time in lockstep graphs).
     #[arg(long, value_parser = crate::graph::parse_duration)]
     duration: Option<u64>,
+    /// Run with this clock instead of the file's `clock:` (`lockstep` or `realtime`).
+    #[arg(long, value_parser = parse_clock)]
+    clock: Option<crate::ClockMode>,
     /// Zenoh endpoint to listen on (repeatable; overrides the machine's config file).
     #[arg(long)]
     listen: Vec<String>,
@@ -366,9 +369,17 @@ pub fn stop_on_signal() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
     stop
 }
 
+fn parse_clock(s: &str) -> Result<crate::ClockMode, String> {
+    match s {
+        "lockstep" => Ok(crate::ClockMode::Lockstep),
+        "realtime" => Ok(crate::ClockMode::Realtime),
+        _ => Err(format!("`{s}`: expected `lockstep` or `realtime`")),
+    }
+}
+
 fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
     init_logging();
-    let ov = Overrides { place: args.place.clone(), set: args.set.clone() };
+    let ov = Overrides { place: args.place.clone(), set: args.set.clone(), clock: args.clock };
     let graph = match load_file(&args.file, reg, &ov) {
         Ok(g) => g,
         Err(e) => {

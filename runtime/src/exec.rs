@@ -453,8 +453,10 @@ impl Unit {
         self.trigger_units.iter().map(|&u| p.get(u)).min().unwrap_or(u64::MAX)
     }
 
-    pub(crate) fn start_all(&mut self) -> Result<(), OperatorError> {
+    /// Calls every member's `start` at graph time `now_ns` (lockstep 0, realtime the wall clock).
+    pub(crate) fn start_all(&mut self, now_ns: u64) -> Result<(), OperatorError> {
         for m in &mut self.members {
+            m.io.now_ns = now_ns;
             m.op.start(&mut m.io)?;
         }
         Ok(())
@@ -480,8 +482,9 @@ impl Unit {
                 ),
             }
         }
-        let r =
-            self.start_all().and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
+        let r = self
+            .start_all(if ctx.lockstep { 0 } else { wall_ns() })
+            .and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
         ctx.promises.raise(self.id, u64::MAX);
         self.stop_all();
         if r.is_err() {

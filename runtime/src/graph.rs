@@ -250,6 +250,8 @@ pub struct Overrides {
     pub place: Vec<(String, String)>,
     /// `--set op.field.sub=value` (value parsed as YAML).
     pub set: Vec<(String, String, String)>,
+    /// `--clock lockstep|realtime`: the graph's clock, over its `clock:` key.
+    pub clock: Option<ClockMode>,
 }
 
 impl Overrides {
@@ -407,6 +409,7 @@ pub fn load(path: &Path, text: &str, reg: &Registry, ov: &Overrides) -> Result<G
             })
         })
         .unwrap_or_default();
+    let clock = ov.clock.unwrap_or(clock);
     let lease_ns = root.get("lease").and_then(|n| match from_node::<Dur>(n) {
         Ok(d) => Some(d.0),
         Err(e) => {

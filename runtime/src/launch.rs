@@ -735,7 +735,7 @@ impl Harness {
     pub fn with_options(graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result<Harness, LaunchError> {
         let mut prep = prepare(graph, reg, opts)?;
         for u in &mut prep.units {
-            u.start_all()?;
+            u.start_all(0)?;
         }
         Ok(Harness { prep })
     }

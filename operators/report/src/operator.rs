@@ -64,6 +64,9 @@ pub struct ReportOp {
     state_in: Input<LcsState>,
     log: RunLog,
     failed: bool,
+    /// Graph time at the start, ns: every stamp is taken relative to it, so a realtime run (whose
+    /// graph time is the wall clock) reports run time, not the epoch (lockstep: 0).
+    t0_ns: u64,
 }
 
 impl ReportOp {
@@ -95,26 +98,39 @@ impl Operator for ReportOp {
             state_in: setup.input("state")?,
             log: RunLog::new(&params),
             failed: false,
+            t0_ns: 0,
         })
     }
 
+    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        self.t0_ns = io.now_ns();
+        Ok(())
+    }
+
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let t0 = self.t0_ns;
+        let since = |ns: u64| ns.saturating_sub(t0);
         if let Some(d) = io.read_fresh(&self.c3_in) {
-            self.log.on_c3(d);
+            self.log.on_c3(&C3Diagnostics { stamp_ns: since(d.stamp_ns), ..d.clone() });
         }
         if let Some(f) = io.read_fresh(&self.franka_in) {
-            self.log.on_franka(f);
+            self.log.on_franka(&FrankaStatus { stamp_ns: since(f.stamp_ns), ..f.clone() });
         }
         if let Some(t) = io.read_fresh(&self.target_in) {
-            self.log.on_target(t);
+            self.log.on_target(&Target { stamp_ns: since(t.stamp_ns), ..t.clone() });
         }
         if let Some(g) = io.read_fresh(&self.truth_in) {
-            self.log.on_truth(g);
+            self.log.on_truth(&SimGroundTruth { stamp_ns: since(g.stamp_ns), ..g.clone() });
         }
         if let Some(s) = io.read_fresh(&self.state_in) {
-            self.log.on_state(s);
+            self.log.on_state(&LcsState { stamp_ns: since(s.stamp_ns), ..s.clone() });
         }
         if let Some(s) = io.read_fresh(&self.status_in) {
+            let mut s = s.clone();
+            s.stamp_ns = since(s.stamp_ns);
+            s.succeeded_ns = s.succeeded_ns.map(since);
+            s.reached_ns.iter_mut().for_each(|r| *r = r.map(since));
+            let s = &s;
             self.log.on_status(s);
             if s.done && !self.failed {
                 // The run is over: the verdict decides the exit code (by ground truth in
