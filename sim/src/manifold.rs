@@ -15,6 +15,26 @@
 //! (support polygon = the patch) and pivot on its rim or a support's edge (deepest point).
 //! Face against line (the tray's side on the wall): the line clipped to the face, two points.
 //!
+//! Those extreme points carry the patch's normal force (its support polygon) but would put all of
+//! its friction on the boundary: twisting friction `mu N R` instead of `2/3 mu N R` for a disc
+//! under uniform pressure. A face-face patch therefore also carries friction samples
+//! ([`Manifold::samples`]): points spread over the contact area, each with a share `w_k`
+//! (`sum w_k = 1`) of the patch's total normal impulse as its friction bound (the solver's
+//! `PatchFriction` rows), i.e. a discretised pressure field `p(x)`. The smaller face is sampled:
+//! - a disc: `DISC_RINGS` equal-area annuli of `DISC_SECTORS` cells, each sample at its annulus'
+//!   first-moment radius `2/3 (b^3 - a^3) / (b^2 - a^2)`, so a disc lying inside the other face has
+//!   twisting limit exactly `mu N 2/3 R` about its centre (cells whose sample lies outside the other
+//!   face are dropped);
+//! - a rectangle: rows along its long axis, each clipped to the other face and cut into
+//!   `ROW_SAMPLES` equal cells sampled at their midpoints, so a row of length `L` has twisting
+//!   limit exactly `mu N L/4` about its midpoint.
+//!
+//! The weights here are the cells' area shares (uniform pressure). The solver tilts them
+//! (exponentially, the least-biased tilt) so that their centre is the centre of pressure of the
+//! patch's normal impulses, and the friction acts where the normal force does. A rigid model
+//! cannot tell the pressure distribution; this is the assumption. The translational limit is
+//! `mu N` whatever the weights.
+//!
 //! Each point carries the points on both surfaces, the normal (from shape b toward shape a), the
 //! gap along it (negative = penetration) and a feature id stable over time (for warm starts).
 
@@ -26,6 +46,14 @@ use crate::geometry::{Narrowphase, ParryShape, Shape};
 pub const RIM_SAMPLES: usize = 8;
 /// Capacity of one manifold.
 pub const MAX_MANIFOLD_POINTS: usize = 48;
+/// Equal-area annuli of a sampled disc patch.
+pub const DISC_RINGS: usize = 3;
+/// Cells per annulus of a sampled disc patch.
+pub const DISC_SECTORS: usize = 8;
+/// Cells per row of a sampled rectangular patch.
+pub const ROW_SAMPLES: usize = 8;
+/// Friction samples of one patch at most (4 rows of a squat rectangle).
+pub const MAX_FRICTION_SAMPLES: usize = 4 * ROW_SAMPLES;
 
 /// A cap is a face when its normal is within this angle of the contact normal (cos).
 const COS_FACE: f64 = 0.9396926207859084; // cos 20 deg
@@ -59,25 +87,49 @@ impl ManifoldPoint {
     };
 }
 
-/// A fixed-capacity list of contact points.
+/// A fixed-capacity list of contact points, and the friction samples of a face-face patch.
 #[derive(Clone, Debug)]
 pub struct Manifold {
     points: [ManifoldPoint; MAX_MANIFOLD_POINTS],
     len: usize,
+    samples: [ManifoldPoint; MAX_FRICTION_SAMPLES],
+    weights: [f64; MAX_FRICTION_SAMPLES],
+    n_samples: usize,
 }
 
 impl Default for Manifold {
     fn default() -> Self {
-        Manifold { points: [ManifoldPoint::ZERO; MAX_MANIFOLD_POINTS], len: 0 }
+        Manifold {
+            points: [ManifoldPoint::ZERO; MAX_MANIFOLD_POINTS],
+            len: 0,
+            samples: [ManifoldPoint::ZERO; MAX_FRICTION_SAMPLES],
+            weights: [0.0; MAX_FRICTION_SAMPLES],
+            n_samples: 0,
+        }
     }
 }
 
 impl Manifold {
+    /// The points carrying the normal force (extreme points of the patch, or a single point).
     pub fn points(&self) -> &[ManifoldPoint] {
         &self.points[..self.len]
     }
+    /// Friction samples of a face-face patch and their area shares (summing to 1); empty for other contacts, whose points carry their own friction.
+    pub fn samples(&self) -> (&[ManifoldPoint], &[f64]) {
+        (&self.samples[..self.n_samples], &self.weights[..self.n_samples])
+    }
     pub fn clear(&mut self) {
         self.len = 0;
+        self.n_samples = 0;
+    }
+    fn push_sample(&mut self, p: ManifoldPoint, area: f64) {
+        if self.n_samples < MAX_FRICTION_SAMPLES {
+            self.samples[self.n_samples] = p;
+            self.weights[self.n_samples] = area;
+            self.n_samples += 1;
+        } else {
+            debug_assert!(false, "friction sample capacity exceeded");
+        }
     }
     fn push(&mut self, p: ManifoldPoint) {
         if self.len < MAX_MANIFOLD_POINTS {
@@ -127,6 +179,13 @@ impl Face {
     }
 
     /// Is `x` (projected orthogonally onto the face plane) inside the region (with tolerance)?
+    fn area(&self) -> f64 {
+        match self.region {
+            Region::Rect { h1, h2 } => 4.0 * h1 * h2,
+            Region::Disc { r } => std::f64::consts::PI * r * r,
+        }
+    }
+
     fn contains(&self, x: &Vector3<f64>, tol: f64) -> bool {
         let d = x - self.c;
         let (u, v) = (d.dot(&self.e1), d.dot(&self.e2));
@@ -305,6 +364,66 @@ fn face_face(a: &Face, b: &Face, margin: f64, out: &mut Manifold) {
     if let Region::Disc { r } = b.region {
         disc_arcs(b, r, a, false, margin, out);
     }
+    if out.len > 0 {
+        friction_samples(a, b, margin, out);
+    }
+}
+
+/// Spreads the friction of the patch of faces a and b over its area (see the module doc).
+fn friction_samples(a: &Face, b: &Face, margin: f64, out: &mut Manifold) {
+    use std::f64::consts::TAU;
+    let s_is_a = a.area() <= b.area();
+    let (s, o) = if s_is_a { (a, b) } else { (b, a) };
+    let make = |x: Vector3<f64>, k: usize| {
+        let feature = 0x1000 + k as u32;
+        if s_is_a { point_on_a(x, o, feature) } else { point_on_b(x, o, feature) }
+    };
+    let mut k = 0usize;
+    match s.region {
+        Region::Disc { r } => {
+            let cell = std::f64::consts::PI * r * r / (DISC_RINGS * DISC_SECTORS) as f64;
+            for ring in 0..DISC_RINGS {
+                let (ri, ro) =
+                    (r * (ring as f64 / DISC_RINGS as f64).sqrt(), r * ((ring + 1) as f64 / DISC_RINGS as f64).sqrt());
+                let rho = 2.0 / 3.0 * (ro * ro * ro - ri * ri * ri) / (ro * ro - ri * ri);
+                for sector in 0..DISC_SECTORS {
+                    let ang = TAU * (sector as f64 + 0.5 * (ring % 2) as f64) / DISC_SECTORS as f64;
+                    let x = s.c + (s.e1 * ang.cos() + s.e2 * ang.sin()) * rho;
+                    if o.contains(&x, 1e-9) {
+                        let p = make(x, k);
+                        if p.gap <= margin {
+                            out.push_sample(p, cell);
+                        }
+                    }
+                    k += 1;
+                }
+            }
+        }
+        Region::Rect { h1, h2 } => {
+            let (e_long, hl, e_short, hs) = if h1 >= h2 { (s.e1, h1, s.e2, h2) } else { (s.e2, h2, s.e1, h1) };
+            let rows = if 4.0 * hs <= hl { 2 } else { 4 };
+            for row in 0..rows {
+                let v = -hs + (row as f64 + 0.5) * 2.0 * hs / rows as f64;
+                let (p0, p1) = (s.c - e_long * hl + e_short * v, s.c + e_long * hl + e_short * v);
+                if let Some((t0, t1)) = clip_segment(&p0, &p1, o) {
+                    let cell = (t1 - t0) * 2.0 * hl * (2.0 * hs / rows as f64) / ROW_SAMPLES as f64;
+                    for col in 0..ROW_SAMPLES {
+                        let t = t0 + (col as f64 + 0.5) * (t1 - t0) / ROW_SAMPLES as f64;
+                        let p = make(p0 + (p1 - p0) * t, k + col);
+                        if p.gap <= margin && cell > 0.0 {
+                            out.push_sample(p, cell);
+                        }
+                    }
+                }
+                k += ROW_SAMPLES;
+            }
+        }
+    }
+    let kept = out.n_samples;
+    let total: f64 = out.weights[..kept].iter().sum();
+    for w in out.weights[..kept].iter_mut() {
+        *w /= total;
+    }
 }
 
 /// Parameter t in [0, 1] along p-q where it crosses segment r-s, if it does.
@@ -453,9 +572,9 @@ fn convex_contains(poly: &[Vector2<f64>; 4], x: &Vector2<f64>) -> bool {
     true
 }
 
-/// A line on one shape's surface against a face of the other. `line_on_b`: the line belongs to
-/// shape b and the face to shape a.
-fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_on_b: bool, out: &mut Manifold) {
+/// The parameter interval `[t0, t1]` of segment `p0 + t (p1 - p0)`, `t` in [0, 1], whose orthogonal
+/// projection onto face `f`'s plane lies in its region; `None` if it misses it.
+fn clip_segment(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face) -> Option<(f64, f64)> {
     let to2 = |x: &Vector3<f64>| {
         let w = x - f.c;
         Vector2::new(w.dot(&f.e1), w.dot(&f.e2))
@@ -469,7 +588,7 @@ fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_o
                 let (s, ds) = (y0[k], dy[k]);
                 if ds.abs() < 1e-15 {
                     if s.abs() > h {
-                        return;
+                        return None;
                     }
                 } else {
                     let (ta, tb) = ((-h - s) / ds, (h - s) / ds);
@@ -482,12 +601,12 @@ fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_o
             let (qa, qb, qc) = (dy.dot(&dy), 2.0 * y0.dot(&dy), y0.dot(&y0) - r * r);
             if qa < 1e-18 {
                 if qc > 0.0 {
-                    return;
+                    return None;
                 }
             } else {
                 let disc = qb * qb - 4.0 * qa * qc;
                 if disc < 0.0 {
-                    return;
+                    return None;
                 }
                 let sq = disc.sqrt();
                 t0 = t0.max((-qb - sq) / (2.0 * qa));
@@ -495,9 +614,15 @@ fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_o
             }
         }
     }
-    if t0 > t1 {
+    if t0 > t1 { None } else { Some((t0, t1)) }
+}
+
+/// A line on one shape's surface against a face of the other. `line_on_b`: the line belongs to
+/// shape b and the face to shape a.
+fn line_face(p0: &Vector3<f64>, p1: &Vector3<f64>, f: &Face, margin: f64, line_on_b: bool, out: &mut Manifold) {
+    let Some((t0, t1)) = clip_segment(p0, p1, f) else {
         return;
-    }
+    };
     for (i, t) in [t0, t1].into_iter().enumerate() {
         if i == 1 && t1 - t0 < 1e-9 {
             break;

@@ -23,6 +23,18 @@
 //! sweeps stop when the largest velocity correction of a sweep is below `tolerance` or after
 //! `max_iterations`. (A velocity measure, not an impulse one: a statically indeterminate patch has
 //! non-unique impulses that may wander along the null space of `W` without changing velocities.)
+//!
+//! A face-face patch ([`crate::manifold`]) splits the two roles: its extreme points are
+//! `PatchNormal` rows (normal row only), its friction samples `PatchFriction` rows (tangential
+//! rows only) with the bound `|lambda_t,k| <= mu w_k N_p`, where `N_p` is the sum of the patch's
+//! current normal impulses and `w_k` the sample's pressure share (`sum w_k = 1`). The same
+//! isotropic step and disc projection apply, so translation sticks and slides exactly as a point
+//! contact with `mu N_p`, while the twisting limit is that of the sampled pressure field. At the
+//! start of each sweep the shares are the cells' area shares `a_k` tilted to
+//! `w_k ~ a_k exp(gamma . (x_k - x_bar))` whose centre `sum w_k x_k` is the centre of pressure of the
+//! patch's normal impulses (one warm-started Newton step on `gamma` per sweep): the friction of a
+//! sliding patch acts where its normal force does (no spurious yaw moment), and a patch pressed
+//! flat and centred has uniform pressure (`gamma = 0`).
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -80,6 +92,10 @@ pub(crate) enum RowKind {
     Contact,
     /// One unilateral row (joint limit), row 0 only.
     Unilateral,
+    /// Normal row only of a face-face patch's point; its impulse adds to the patch's `N_p`.
+    PatchNormal,
+    /// Tangential rows only of a patch's friction sample, bound `mu weight N_p`.
+    PatchFriction,
 }
 
 /// One constraint (contact point or joint-limit row).
@@ -87,9 +103,13 @@ pub(crate) enum RowKind {
 pub(crate) struct Constraint {
     pub kind: RowKind,
     pub mu: f64,
+    /// Area share of a `PatchFriction` row's cell in its patch (1 otherwise).
+    pub weight: f64,
+    /// Pressure share of its patch's normal impulse a `PatchFriction` row may use (set by the solver).
+    pub share: f64,
     /// Warm-start key (pair, feature) or limit id.
     pub key: u64,
-    /// Index of the contact pair for reporting (u16::MAX for limits).
+    /// Index of the contact pair for reporting and of its patch (u16::MAX for limits).
     pub pair: u16,
     pub bias: f64,
     pub has_arm: bool,
@@ -117,6 +137,8 @@ impl Constraint {
         Constraint {
             kind: RowKind::Contact,
             mu: 0.0,
+            weight: 1.0,
+            share: 1.0,
             key: 0,
             pair: 0,
             bias: 0.0,
@@ -190,6 +212,133 @@ pub(crate) fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (t1, t2)
 }
 
+/// Per-patch state of a face-face patch (index = contact pair): its samples' geometry, set when
+/// the constraints are built, and the solver's running sums.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PatchState {
+    /// Area-weighted centroid of the friction samples [m, world].
+    pub x_bar: Vector3<f64>,
+    /// Largest tilt `|gamma|` [1/m] (`GAMMA_MAX` over the samples' rms radius).
+    pub gamma_max: f64,
+    /// Patch normal.
+    pub n: Vector3<f64>,
+    /// Sum of the patch's normal impulses [N s].
+    pub n_sum: f64,
+    /// Pressure tilt (kept across steps as the Newton warm start) [1/m].
+    gamma: Vector3<f64>,
+    /// Sums of normal impulse times point [N s m], and of the tilted shares: `z`, first and
+    /// second moments.
+    m_sum: Vector3<f64>,
+    z: f64,
+    s1: Vector3<f64>,
+    s2: Matrix3<f64>,
+}
+
+/// Bound on the exponent of the pressure tilt over the samples' rms radius.
+const GAMMA_MAX: f64 = 30.0;
+
+impl Default for PatchState {
+    fn default() -> Self {
+        PatchState {
+            x_bar: Vector3::zeros(),
+            gamma_max: 0.0,
+            n: Vector3::z(),
+            n_sum: 0.0,
+            gamma: Vector3::zeros(),
+            m_sum: Vector3::zeros(),
+            z: 0.0,
+            s1: Vector3::zeros(),
+            s2: Matrix3::zeros(),
+        }
+    }
+}
+
+impl PatchState {
+    /// Sets the geometry from the samples `(x_k, a_k)` (area shares summing to 1) and normal `n`.
+    pub fn set_geometry(&mut self, samples: impl Iterator<Item = (Vector3<f64>, f64)> + Clone, n: Vector3<f64>) {
+        let x_bar = samples.clone().fold(Vector3::zeros(), |acc, (x, a)| acc + x * a);
+        let r2: f64 = samples.map(|(x, a)| (x - x_bar).norm_squared() * a).sum();
+        self.x_bar = x_bar;
+        self.gamma_max = GAMMA_MAX / r2.sqrt().max(1e-6);
+        self.n = n;
+    }
+
+    fn tilt(&self, x: &Vector3<f64>) -> f64 {
+        self.gamma.dot(&(x - self.x_bar)).exp()
+    }
+}
+
+/// Recomputes each patch's normal sum and the friction samples' pressure shares from the current
+/// normal impulses: `w_k ~ a_k exp(gamma . (x_k - x_bar))` (the least-biased tilt of the area
+/// shares with a given centre), `gamma` advanced by one Newton step toward
+/// `sum w_k x_k = centre of pressure` (warm-started, so it converges over the sweeps and steps).
+fn reweight(cs: &mut [Constraint], patches: &mut [PatchState]) {
+    for p in patches.iter_mut() {
+        p.n_sum = 0.0;
+        p.m_sum = Vector3::zeros();
+        p.z = 0.0;
+        p.s1 = Vector3::zeros();
+        p.s2 = Matrix3::zeros();
+    }
+    let mut any = false;
+    for c in cs.iter() {
+        match c.kind {
+            RowKind::PatchNormal => {
+                let p = &mut patches[c.pair as usize];
+                p.n_sum += c.lambda.x;
+                p.m_sum += c.p_a * c.lambda.x;
+            }
+            RowKind::PatchFriction => {
+                let p = &mut patches[c.pair as usize];
+                let e = c.weight * p.tilt(&c.p_a);
+                let d = c.p_a - p.x_bar;
+                p.z += e;
+                p.s1 += d * e;
+                p.s2 += d * d.transpose() * e;
+                any = true;
+            }
+            _ => {}
+        }
+    }
+    if !any {
+        return;
+    }
+    for p in patches.iter_mut() {
+        if p.n_sum > 0.0 && p.z > 0.0 {
+            let mean = p.s1 / p.z;
+            let cov = p.s2 / p.z - mean * mean.transpose();
+            let scale = cov.trace() + 1e-12;
+            let h = cov + p.n * p.n.transpose() * scale + Matrix3::identity() * (1e-9 * scale);
+            let target = p.m_sum / p.n_sum - p.x_bar;
+            let r = mean - target;
+            let r = r - p.n * p.n.dot(&r);
+            if let Some(h_inv) = h.try_inverse() {
+                let mut g = p.gamma - h_inv * r;
+                g -= p.n * p.n.dot(&g);
+                let norm = g.norm();
+                if norm > p.gamma_max {
+                    g *= p.gamma_max / norm;
+                }
+                p.gamma = g;
+            }
+        }
+        p.z = 0.0;
+    }
+    for c in cs.iter_mut() {
+        if c.kind == RowKind::PatchFriction {
+            let p = &mut patches[c.pair as usize];
+            c.share = c.weight * p.tilt(&c.p_a);
+            p.z += c.share;
+        }
+    }
+    for c in cs.iter_mut() {
+        if c.kind == RowKind::PatchFriction {
+            let z = patches[c.pair as usize].z;
+            c.share = if z > 0.0 { c.share / z } else { c.weight };
+        }
+    }
+}
+
 /// Statistics of one solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolveStats {
@@ -202,8 +351,10 @@ pub struct SolveStats {
 
 /// Solves for the impulses of `cs` in place; velocities `arm_v`, `body_v` enter as the free
 /// velocities and leave as the post-impulse velocities. `cs[i].lambda` enters as the warm start.
+/// `patches` (one per contact pair) carries the patches' geometry in and running sums out.
 pub(crate) fn solve(
     cs: &mut [Constraint],
+    patches: &mut [PatchState],
     arm_v: &mut ArmVec,
     body_v: &mut [Twist],
     params: &SolverParams,
@@ -211,15 +362,23 @@ pub(crate) fn solve(
     if cs.is_empty() {
         return SolveStats::default();
     }
-    // Warm start: project the initial guess onto the admissible set and apply it.
+    // Warm start: project the initial guess onto the admissible set and apply it (patch normals
+    // first: they bound the patch friction).
     for c in cs.iter_mut() {
         c.lambda.x = c.lambda.x.max(0.0);
         match c.kind {
-            RowKind::Unilateral => {
+            RowKind::Unilateral | RowKind::PatchNormal => {
                 c.lambda.y = 0.0;
                 c.lambda.z = 0.0;
             }
             RowKind::Contact => project_disc(&mut c.lambda, c.mu),
+            RowKind::PatchFriction => c.lambda.x = 0.0,
+        }
+    }
+    reweight(cs, patches);
+    for c in cs.iter_mut() {
+        if c.kind == RowKind::PatchFriction {
+            project_disc_bound(&mut c.lambda, c.mu * c.share * patches[c.pair as usize].n_sum);
         }
         let l = c.lambda;
         c.apply(&l, arm_v, body_v);
@@ -232,14 +391,22 @@ pub(crate) fn solve(
     };
     for it in 0..params.max_iterations {
         let mut max_change = 0.0f64;
+        reweight(cs, patches);
         for c in cs.iter_mut() {
             let u = c.velocity(arm_v, body_v);
             // Normal row.
             let om = params.relaxation;
-            let ln = (c.lambda.x - om * (u.x - c.bias) / c.w[(0, 0)]).max(0.0);
+            let ln = if c.kind == RowKind::PatchFriction {
+                0.0
+            } else {
+                (c.lambda.x - om * (u.x - c.bias) / c.w[(0, 0)]).max(0.0)
+            };
             let dn = ln - c.lambda.x;
             let mut d = Vector3::new(dn, 0.0, 0.0);
-            if c.kind == RowKind::Contact {
+            if c.kind == RowKind::PatchNormal {
+                patches[c.pair as usize].n_sum += dn;
+            }
+            if c.kind == RowKind::Contact || c.kind == RowKind::PatchFriction {
                 // Tangential velocity after the normal update.
                 let ut = nalgebra::Vector2::new(u.y + c.w[(1, 0)] * dn, u.z + c.w[(2, 0)] * dn);
                 let lt_old = nalgebra::Vector2::new(c.lambda.y, c.lambda.z);
@@ -247,7 +414,11 @@ pub(crate) fn solve(
                 // opposite to the slip velocity (maximal dissipation); a full 2x2 inverse would
                 // bias the direction by the anisotropy of the block.
                 let mut lt = lt_old - ut * (om / c.w_t);
-                let bound = c.mu * ln;
+                let bound = if c.kind == RowKind::Contact {
+                    c.mu * ln
+                } else {
+                    c.mu * c.share * patches[c.pair as usize].n_sum.max(0.0)
+                };
                 let norm = lt.norm();
                 if norm > bound {
                     lt *= if norm > 0.0 { bound / norm } else { 0.0 };
@@ -271,7 +442,10 @@ pub(crate) fn solve(
 }
 
 fn project_disc(l: &mut Vector3<f64>, mu: f64) {
-    let bound = mu * l.x;
+    project_disc_bound(l, mu * l.x);
+}
+
+fn project_disc_bound(l: &mut Vector3<f64>, bound: f64) {
     let nt = (l.y * l.y + l.z * l.z).sqrt();
     if nt > bound {
         let s = if nt > 0.0 { bound / nt } else { 0.0 };

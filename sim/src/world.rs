@@ -8,7 +8,8 @@ use crate::error::SimError;
 use crate::geometry::{Narrowphase, ParryShape, Shape};
 use crate::manifold::{Manifold, contact_manifold};
 use crate::solver::{
-    ArmVec, BodyBlock, Constraint, NV, RowKind, SolveStats, SolveStatus, SolverParams, Twist, solve, tangents,
+    ArmVec, BodyBlock, Constraint, NV, PatchState, RowKind, SolveStats, SolveStatus, SolverParams, Twist, solve,
+    tangents,
 };
 
 /// Most constraints (contact points and limit rows) in one step; more are dropped and counted.
@@ -140,9 +141,11 @@ pub struct PairReport {
     pub force_w: Vector3<f64>,
     /// Total moment of those forces about the world origin [N m, world].
     pub torque_w: Vector3<f64>,
-    /// Points with a positive normal force.
+    /// Points with a positive normal force (a face-face patch's friction samples carry none and
+    /// are not counted).
     pub active_points: usize,
-    /// Of which sliding (friction on the cone boundary).
+    /// Of which sliding (friction on the cone boundary; for a patch: all of its friction samples
+    /// on their bounds).
     pub sliding_points: usize,
     /// Smallest gap among the generated points [m] (negative = penetration); +inf if none.
     pub min_gap: f64,
@@ -173,6 +176,12 @@ pub struct StepStats {
     pub unconverged_solves: u64,
 }
 
+/// Normal velocity target of a gap [m/s]: close an open gap within the step, remove a fraction
+/// `erp` of a penetration.
+fn bias(params: &SolverParams, gap: f64, h: f64) -> f64 {
+    if gap >= 0.0 { -gap / h } else { -params.erp * gap / h }
+}
+
 /// The simulator. Stepped by the caller ([`Sim::step`]), deterministic.
 pub struct Sim {
     pub(crate) dt_s: f64,
@@ -193,6 +202,10 @@ pub struct Sim {
     constraints: Vec<Constraint>,
     warm_keys: Vec<u64>,
     warm_lambda: Vec<Vector3<f64>>,
+    /// Per pair: its face-face patch's state (solver scratch) and whether all its friction samples
+    /// slide (report scratch).
+    patches: Vec<PatchState>,
+    patch_sliding: Vec<bool>,
     body_v: Vec<Twist>,
     body_v_free: Vec<Twist>,
     body_f: Vec<(Vector3<f64>, Vector3<f64>)>,
@@ -248,6 +261,7 @@ impl Sim {
         let bodies: Vec<FreeBody> =
             cfg.bodies.iter().map(|b| FreeBody::new(b.mass, &b.x_w_b, &b.v_w, &b.w_w)).collect();
         let nb = bodies.len();
+        let n_pairs = cfg.pairs.len();
         let pair_reports = cfg
             .pairs
             .iter()
@@ -280,6 +294,8 @@ impl Sim {
             constraints: Vec::with_capacity(MAX_CONSTRAINTS),
             warm_keys: Vec::with_capacity(MAX_CONSTRAINTS),
             warm_lambda: Vec::with_capacity(MAX_CONSTRAINTS),
+            patches: vec![PatchState::default(); n_pairs],
+            patch_sliding: vec![false; n_pairs],
             body_v: vec![Twist::zeros(); nb],
             body_v_free: vec![Twist::zeros(); nb],
             body_f: vec![(Vector3::zeros(), Vector3::zeros()); nb],
@@ -391,7 +407,7 @@ impl Sim {
             }
         }
         // 4. Solve.
-        let st = solve(&mut self.constraints, &mut arm_v, &mut self.body_v, &self.params);
+        let st = solve(&mut self.constraints, &mut self.patches, &mut arm_v, &mut self.body_v, &self.params);
         if st.status == SolveStatus::MaxIterations {
             self.stats.unconverged_solves += 1;
         }
@@ -437,7 +453,7 @@ impl Sim {
                         c.kind = RowKind::Unilateral;
                         c.key = (u64::from(u16::MAX) << 32) | (2 * i + upper as usize) as u64;
                         c.pair = u16::MAX;
-                        c.bias = self.bias(gap, h);
+                        c.bias = bias(&self.params, gap, h);
                         c.has_arm = true;
                         c.j_arm[(0, i)] = if upper { -1.0 } else { 1.0 };
                         c.minv_jt_arm = arm.minv(&c.j_arm.transpose());
@@ -468,14 +484,24 @@ impl Sim {
                 margin,
                 &mut self.manifold,
             );
-            for mp in self.manifold.points() {
+            let (samples, weights) = self.manifold.samples();
+            let is_patch = !samples.is_empty();
+            if is_patch {
+                let n = samples[0].n;
+                self.patches[pi].set_geometry(samples.iter().zip(weights).map(|(p, w)| (p.p_a, *w)), n);
+            }
+            let normal_kind = if is_patch { RowKind::PatchNormal } else { RowKind::Contact };
+            let points = self.manifold.points().iter().map(|mp| (mp, normal_kind, 1.0));
+            let friction = samples.iter().zip(weights).map(|(mp, w)| (mp, RowKind::PatchFriction, *w));
+            for (mp, kind, weight) in points.chain(friction) {
                 if self.constraints.len() >= MAX_CONSTRAINTS {
                     self.stats.dropped_constraints += 1;
                     continue;
                 }
                 let mut c = Constraint::empty();
-                c.kind = RowKind::Contact;
+                c.kind = kind;
                 c.mu = mu;
+                c.weight = weight;
                 c.key = ((pi as u64) << 32) | u64::from(mp.feature);
                 c.pair = pi as u16;
                 c.n = mp.n;
@@ -483,7 +509,7 @@ impl Sim {
                 c.p_a = mp.p_a;
                 c.p_b = mp.p_b;
                 c.gap = mp.gap;
-                c.bias = self.bias(mp.gap, h);
+                c.bias = if kind == RowKind::PatchFriction { 0.0 } else { bias(&self.params, mp.gap, h) };
                 let d = SMatrix::<f64, 3, 3>::from_rows(&[c.n.transpose(), c.t1.transpose(), c.t2.transpose()]);
                 for (owner, p, sign) in [(self.geoms[a].owner, mp.p_a, 1.0), (self.geoms[b].owner, mp.p_b, -1.0)] {
                     match owner {
@@ -526,10 +552,6 @@ impl Sim {
         }
     }
 
-    fn bias(&self, gap: f64, h: f64) -> f64 {
-        if gap >= 0.0 { -gap / h } else { -self.params.erp * gap / h }
-    }
-
     fn report(&mut self, h: f64) {
         for r in self.pair_reports.iter_mut() {
             r.force_w = Vector3::zeros();
@@ -539,18 +561,39 @@ impl Sim {
             r.min_gap = f64::INFINITY;
         }
         self.point_reports.clear();
+        // A patch slides when every friction sample is on its bound.
+        self.patch_sliding.fill(true);
         for c in &self.constraints {
-            if c.kind != RowKind::Contact {
-                continue;
+            if c.kind == RowKind::PatchFriction {
+                let bound = c.mu * c.share * self.patches[c.pair as usize].n_sum;
+                let lt = (c.lambda.y * c.lambda.y + c.lambda.z * c.lambda.z).sqrt();
+                if !(bound > 0.0 && lt >= bound * (1.0 - 1e-9)) {
+                    self.patch_sliding[c.pair as usize] = false;
+                }
             }
+        }
+        for c in &self.constraints {
+            let has_normal = match c.kind {
+                RowKind::Unilateral => continue,
+                RowKind::Contact | RowKind::PatchNormal => true,
+                RowKind::PatchFriction => false,
+            };
             let f = (c.n * c.lambda.x + c.t1 * c.lambda.y + c.t2 * c.lambda.z) / h;
             let lt = (c.lambda.y * c.lambda.y + c.lambda.z * c.lambda.z).sqrt();
-            let sliding = c.lambda.x > 0.0 && lt >= c.mu * c.lambda.x * (1.0 - 1e-9) && c.mu > 0.0;
+            let sliding = c.mu > 0.0
+                && match c.kind {
+                    RowKind::Contact => c.lambda.x > 0.0 && lt >= c.mu * c.lambda.x * (1.0 - 1e-9),
+                    RowKind::PatchNormal => c.lambda.x > 0.0 && self.patch_sliding[c.pair as usize],
+                    _ => {
+                        let bound = c.mu * c.share * self.patches[c.pair as usize].n_sum;
+                        bound > 0.0 && lt >= bound * (1.0 - 1e-9)
+                    }
+                };
             let r = &mut self.pair_reports[c.pair as usize];
             r.force_w += f;
             r.torque_w += c.p_a.cross(&f);
             r.min_gap = r.min_gap.min(c.gap);
-            if c.lambda.x > 0.0 {
+            if has_normal && c.lambda.x > 0.0 {
                 r.active_points += 1;
                 if sliding {
                     r.sliding_points += 1;
@@ -675,7 +718,8 @@ impl Sim {
     pub fn pair(&self, name: &str) -> Option<&PairReport> {
         self.pair_reports.iter().find(|p| p.name == name)
     }
-    /// Contact points of the last step.
+    /// Contact points of the last step, a face-face patch's friction samples included (purely
+    /// tangential forces).
     pub fn contact_points(&self) -> &[ContactPointReport] {
         &self.point_reports
     }
