@@ -44,7 +44,11 @@
 //! picks the touching features; the patch between two faces (disk palm and tray bottom, tray bottom
 //! and a support top) is built in closed form from the extreme points of the intersection of the
 //! two regions (polygon corners, edge crossings, points on bounding arcs, the exact pivot point
-//! when tilted), so the tray rests flat and pivots on its rim or a support's edge.
+//! when tilted), so the tray rests flat and pivots on its rim or a support's edge. Those points
+//! carry the patch's normal force; its friction is spread over the contact area by friction
+//! samples bounded by shares of the patch's normal impulse (a pressure field centred on the normal
+//! forces' centre of pressure), so a disc patch under uniform pressure twists at `2/3 mu N R`, not
+//! the rim's `mu N R`, while the translational limit stays `mu N`.
 //!
 //! The arm's joint limits are unilateral constraints in the same solve (stops). The simulator
 //! applies the torque it is given: Franka limits (torque, rate, velocity) are enforced by

@@ -697,6 +697,40 @@ mod tests {
     }
 
     #[test]
+    fn disc_patch_samples_have_the_twisting_moment_of_uniform_pressure() {
+        // The palm (radius 0.0725) flat under the tray: shares sum to 1, centroid at the palm's
+        // centre, mean distance from it exactly 2/3 R (uniform pressure on a disc).
+        let disk = Shape::Cylinder { radius: 0.0725, half_height: 0.005 };
+        let x_tray = Isometry3::translation(0.6, 0.0, 0.485);
+        let x_disk = Isometry3::translation(0.6, 0.0, 0.469);
+        let m = run(TRAY, x_tray, disk, x_disk);
+        let (samples, w) = m.samples();
+        assert_eq!(samples.len(), DISC_RINGS * DISC_SECTORS);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let c = Vector3::new(0.6, 0.0, 0.474);
+        let centroid: Vector3<f64> = samples.iter().zip(w).map(|(p, w)| p.p_b * *w).sum();
+        assert!((centroid - c).norm() < 1e-12, "{centroid:?}");
+        let mean_r: f64 = samples.iter().zip(w).map(|(p, w)| (p.p_b - c).norm() * w).sum();
+        assert!((mean_r - 2.0 / 3.0 * 0.0725).abs() < 1e-12, "{mean_r}");
+    }
+
+    #[test]
+    fn strip_patch_samples_have_the_twisting_moment_of_a_uniform_line() {
+        // A strip 0.4 x 0.02 wholly under a large box: each row is the full length L = 0.4, and
+        // the mean distance along it from the strip's centre is L/4 (mu N L/4 for a line).
+        let strip = Shape::Cuboid { half_extents: Vector3::new(0.2, 0.01, 0.024) };
+        let slab = Shape::Cuboid { half_extents: Vector3::new(0.5, 0.5, 0.01) };
+        let m = run(slab, Isometry3::translation(0.8, 0.15, 0.484), strip, Isometry3::translation(0.8, 0.15, 0.45));
+        let (samples, w) = m.samples();
+        assert_eq!(samples.len(), 2 * ROW_SAMPLES);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let mean_u: f64 = samples.iter().zip(w).map(|(p, w)| (p.p_b.x - 0.8).abs() * w).sum();
+        assert!((mean_u - 0.4 / 4.0).abs() < 1e-12, "{mean_u}");
+        // Rows at the quarter widths.
+        assert!(samples.iter().all(|p| ((p.p_b.y - 0.15).abs() - 0.005).abs() < 1e-12));
+    }
+
+    #[test]
     fn tray_side_against_wall_gives_a_line() {
         let wall = Shape::Cuboid { half_extents: Vector3::new(0.5, 0.01, 0.1) };
         // Wall face at y = -0.2 facing +y.. tray touching it with 1 mm penetration.
