@@ -32,8 +32,8 @@ impl Default for StateEstimationParams {
 
 impl Params for StateEstimationParams {
     fn validate(&self, check: &mut ParamCheck) {
-        for e in self.tray_filter.issues() {
-            check.require(false, &format!("tray_filter.{}", e.field), e.rule, e.value);
+        if let Err(e) = self.tray_filter.validate() {
+            check.require(false, &format!("tray_filter.{}", e.field), "must be a positive finite number", e.value);
         }
     }
 }
@@ -73,27 +73,17 @@ impl Operator for StateEstimationOp {
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now_ns = io.now_ns();
-        // The EE first, so a tray pose captured up to this instant finds the palm in the history.
-        let ee = match io.read(&self.joint_state) {
-            Some(js) => {
-                let stamp = js.stamp_ns;
-                let ee = self.ee.compute(&js.q, &js.v).map_err(|e| io.error(e.to_string()))?;
-                // A non-finite or repeated sample is dropped by the history; the LCS check below
-                // keeps it away from C3.
-                self.filter.push_ee(stamp as f64 * 1e-9, ee);
-                Some((stamp, ee))
-            }
-            None => None,
-        };
         if let Some(pose) = io.read_fresh(&self.tray_pose)
             && pose.valid
         {
             // Rejections are counted inside the filter; the estimate keeps predicting.
             self.filter.measure(pose.stamp_ns as f64 * 1e-9, pose.p.into(), pose.q_wxyz);
         }
-        let Some((stamp, ee)) = ee else { return Ok(()) };
+        let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
+        let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
         let Some(tray) = self.filter.estimate(now_ns as f64 * 1e-9) else { return Ok(()) };
-        let x = lcs_state(&ee, &tray);
+        let ee = self.ee.compute(&q, &v).map_err(|e| io.error(e.to_string()))?;
+        let x = lcs_state(&ee.p, &ee.v, &tray);
         if !x.iter().all(|v| v.is_finite()) {
             return Ok(()); // never feed C3 a NaN; the last good state stays published
         }
