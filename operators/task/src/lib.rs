@@ -69,6 +69,11 @@ pub struct TargetSpec {
 }
 
 impl TargetSpec {
+    /// A target by position only (no yaw, no speed limit).
+    pub const fn at(tray: [f64; 3], ee: [f64; 3], idle_s: f64) -> Self {
+        Self { tray, ee, idle_s, yaw_deg: None, max_speed_mps: None }
+    }
+
     /// The tray's target orientation: `yaw_deg` about z, or the identity.
     pub fn orientation(&self) -> UnitQuaternion<f64> {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_deg.unwrap_or(0.0).to_radians())
@@ -165,27 +170,9 @@ impl Default for TaskParams {
     fn default() -> Self {
         Self {
             targets: vec![
-                TargetSpec {
-                    tray: [0.45, 0.0, 0.485],
-                    ee: [0.45, 0.0, 0.47],
-                    idle_s: 0.5,
-                    yaw_deg: None,
-                    max_speed_mps: None,
-                },
-                TargetSpec {
-                    tray: [0.45, 0.0, 0.60],
-                    ee: [0.45, 0.0, 0.585],
-                    idle_s: 3.0,
-                    yaw_deg: None,
-                    max_speed_mps: None,
-                },
-                TargetSpec {
-                    tray: [0.7, 0.0, 0.485],
-                    ee: [0.6, 0.0, 0.47],
-                    idle_s: 0.0,
-                    yaw_deg: None,
-                    max_speed_mps: None,
-                },
+                TargetSpec::at([0.45, 0.0, 0.485], [0.45, 0.0, 0.47], 0.5),
+                TargetSpec::at([0.45, 0.0, 0.60], [0.45, 0.0, 0.585], 3.0),
+                TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.0),
             ],
             cycles: 1,
             threshold_m: 0.05,
@@ -250,13 +237,7 @@ impl Default for PalmGate {
             dwell_s: 0.1,
             timeout_s: 1.0,
             retries: 0,
-            retry: TargetSpec {
-                tray: [0.7, 0.0, 0.485],
-                ee: [0.6, 0.0, 0.47],
-                idle_s: 0.5,
-                yaw_deg: None,
-                max_speed_mps: None,
-            },
+            retry: TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.5),
         }
     }
 }
