@@ -40,10 +40,10 @@ operators:
         - { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, max_speed_mps: 0.05 }
       palm_gate: { retries: 2 }
       release: { ee: [0.55, 0.0, 0.43] }
-      # Stop if the EE leaves C3's EE box grown by 5 cm (10 cm behind it, x < 0.25: the soft
-      # lateral gains let the drag carry the EE up to 5.3 cm past C3's x limit 0.35; measured
-      # EE x 0.297-0.646 over sweep seeds 1-20), as the paper's authors stopped theirs.
-      ee_workspace: { min: [0.25, -0.15, 0.30], max: [0.65, 0.15, 0.75] }
+      # Stop if the EE leaves C3's EE box grown by 5 cm (10 cm along x: the soft lateral gains
+      # let the force carry the EE past C3's x limits, measured 0.297-0.650 against 0.35-0.60
+      # over sweep seeds 1-30), as the paper's authors stopped theirs.
+      ee_workspace: { min: [0.25, -0.15, 0.30], max: [0.70, 0.15, 0.75] }
     inputs: { state: state/lcs_state }
   c3:
     kind: c3
