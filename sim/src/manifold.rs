@@ -47,11 +47,11 @@ pub const RIM_SAMPLES: usize = 8;
 /// Capacity of one manifold.
 pub const MAX_MANIFOLD_POINTS: usize = 48;
 /// Equal-area annuli of a sampled disc patch.
-pub const DISC_RINGS: usize = 3;
+pub const DISC_RINGS: usize = 2;
 /// Cells per annulus of a sampled disc patch.
-pub const DISC_SECTORS: usize = 8;
+pub const DISC_SECTORS: usize = 6;
 /// Cells per row of a sampled rectangular patch.
-pub const ROW_SAMPLES: usize = 8;
+pub const ROW_SAMPLES: usize = 4;
 /// Friction samples of one patch at most (4 rows of a squat rectangle).
 pub const MAX_FRICTION_SAMPLES: usize = 4 * ROW_SAMPLES;
 

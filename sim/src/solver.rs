@@ -29,12 +29,14 @@
 //! rows only) with the bound `|lambda_t,k| <= mu w_k N_p`, where `N_p` is the sum of the patch's
 //! current normal impulses and `w_k` the sample's pressure share (`sum w_k = 1`). The same
 //! isotropic step and disc projection apply, so translation sticks and slides exactly as a point
-//! contact with `mu N_p`, while the twisting limit is that of the sampled pressure field. At the
-//! start of each sweep the shares are the cells' area shares `a_k` tilted to
-//! `w_k ~ a_k exp(gamma . (x_k - x_bar))` whose centre `sum w_k x_k` is the centre of pressure of the
-//! patch's normal impulses (one warm-started Newton step on `gamma` per sweep): the friction of a
+//! contact with `mu N_p`, while the twisting limit is that of the sampled pressure field. The
+//! shares are the cells' area shares `a_k` tilted to `w_k ~ a_k exp(gamma . (x_k - x_bar))` whose
+//! centre `sum w_k x_k` is the centre of pressure of the patch's normal impulses: the friction of a
 //! sliding patch acts where its normal force does (no spurious yaw moment), and a patch pressed
-//! flat and centred has uniform pressure (`gamma = 0`).
+//! flat and centred has uniform pressure (`gamma = 0`). `gamma` takes one warm-started Newton step
+//! at the warm start and at each of the first `REWEIGHT_SWEEPS` sweeps, then the shares are fixed:
+//! updating them at every sweep couples them to the statically indeterminate (wandering) normal
+//! distribution and keeps the sweeps from converging.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -234,6 +236,10 @@ pub(crate) struct PatchState {
     s2: Matrix3<f64>,
 }
 
+/// Sweeps of a solve that start with a Newton step on the patches' pressure tilt; later sweeps
+/// keep the shares fixed so that they converge.
+const REWEIGHT_SWEEPS: usize = 8;
+
 /// Bound on the exponent of the pressure tilt over the samples' rms radius.
 const GAMMA_MAX: f64 = 30.0;
 
@@ -271,7 +277,7 @@ impl PatchState {
 /// Recomputes each patch's normal sum and the friction samples' pressure shares from the current
 /// normal impulses: `w_k ~ a_k exp(gamma . (x_k - x_bar))` (the least-biased tilt of the area
 /// shares with a given centre), `gamma` advanced by one Newton step toward
-/// `sum w_k x_k = centre of pressure` (warm-started, so it converges over the sweeps and steps).
+/// `sum w_k x_k = centre of pressure` (warm-started, so it converges over the steps).
 fn reweight(cs: &mut [Constraint], patches: &mut [PatchState]) {
     for p in patches.iter_mut() {
         p.n_sum = 0.0;
@@ -391,7 +397,9 @@ pub(crate) fn solve(
     };
     for it in 0..params.max_iterations {
         let mut max_change = 0.0f64;
-        reweight(cs, patches);
+        if it < REWEIGHT_SWEEPS {
+            reweight(cs, patches);
+        }
         for c in cs.iter_mut() {
             let u = c.velocity(arm_v, body_v);
             // Normal row.

@@ -196,17 +196,20 @@ fn strip_mean_distance() -> f64 {
     moment / area
 }
 
+/// Cells per row of the sim's rectangle sampling (`palmflow_sim::manifold::ROW_SAMPLES`).
+const CELLS: usize = 4;
+
 /// The same for the sim's discretisation of that region: two rows at the strip's quarter widths,
-/// each clipped to the disc and cut into 8 equal cells sampled at their midpoints, weighted by
+/// each clipped to the disc and cut into `CELLS` equal cells sampled at their midpoints, weighted by
 /// area.
 fn strip_mean_distance_discrete() -> f64 {
     let (mut moment, mut area) = (0.0, 0.0);
     for y in [0.145f64, 0.155] {
         let l = (TRAY_R * TRAY_R - y * y).sqrt();
-        for i in 0..8 {
-            let x = -l + (i as f64 + 0.5) * 2.0 * l / 8.0;
-            moment += 2.0 * l / 8.0 * (x * x + y * y).sqrt();
-            area += 2.0 * l / 8.0;
+        for i in 0..CELLS {
+            let x = -l + (i as f64 + 0.5) * 2.0 * l / CELLS as f64;
+            moment += 2.0 * l / CELLS as f64 * (x * x + y * y).sqrt();
+            area += 2.0 * l / CELLS as f64;
         }
     }
     moment / area
@@ -220,10 +223,10 @@ fn the_tray_twists_on_the_support_strips_at_the_closed_form_limit() {
     let limit = mu * n * strip_mean_distance();
     let discrete = mu * n * strip_mean_distance_discrete();
     // A line of length L under uniform pressure about its midpoint: mu N L/4; the discretisation
-    // of the strips is within 0.5 % of the continuum.
+    // of the strips is within 1 % of the continuum.
     let l = 0.3;
     assert!((line_moment(l / 2.0, 1e-12) / l - l / 4.0).abs() < 1e-9);
-    assert!((discrete / limit - 1.0).abs() < 5e-3, "discrete {discrete}, continuum {limit}");
+    assert!((discrete / limit - 1.0).abs() < 1e-2, "discrete {discrete}, continuum {limit}");
     let measured = onset(tray_on_strips(mu, staircase(limit, true)), limit, true);
     println!("strips: twisting onset {measured:.5} N m, closed form {limit:.5} N m (discrete {discrete:.5})");
     assert!((measured / limit - 1.0).abs() < 0.05, "onset {measured}, closed form {limit}");
