@@ -66,12 +66,20 @@ pub struct TargetSpec {
     /// while it is still sliding (or while the estimate runs ahead of a thrown tray).
     #[serde(default)]
     pub max_speed_mps: Option<f64>,
+    /// With `max_speed_mps`: how long the tray must have stayed that slow (and within the
+    /// threshold), s. Default 0.2: one slow estimate between camera frames is not a stop.
+    #[serde(default = "default_still_s")]
+    pub still_s: f64,
+}
+
+fn default_still_s() -> f64 {
+    0.2
 }
 
 impl TargetSpec {
     /// A target by position only (no yaw, no speed limit).
     pub const fn at(tray: [f64; 3], ee: [f64; 3], idle_s: f64) -> Self {
-        Self { tray, ee, idle_s, yaw_deg: None, max_speed_mps: None }
+        Self { tray, ee, idle_s, yaw_deg: None, max_speed_mps: None, still_s: 0.2 }
     }
 
     /// The tray's target orientation: `yaw_deg` about z, or the identity.
@@ -277,6 +285,9 @@ impl TaskParams {
             {
                 return err(format!("targets[{i}].max_speed_mps"), v.to_string(), "must be a positive number");
             }
+            if !(t.still_s.is_finite() && t.still_s >= 0.0) {
+                return err(format!("targets[{i}].still_s"), t.still_s.to_string(), "must be >= 0 s");
+            }
         }
         if self.cycles == 0 {
             return err("cycles".into(), "0".into(), "must be >= 1");
@@ -381,6 +392,8 @@ pub struct TaskSequencer {
     cycle_retries: u32,
     /// Since when the palm has been under the tray (the [`PalmGate`]'s dwell), s.
     under_since_s: Option<f64>,
+    /// Since when the tray has been at the current target and slow enough (its `max_speed_mps`), s.
+    still_since_s: Option<f64>,
     /// When a retry's tray target was reached, s.
     retry_reached_s: Option<f64>,
 }
@@ -406,6 +419,7 @@ impl TaskSequencer {
             cycle_start_s: None,
             cycle_retries: 0,
             under_since_s: None,
+            still_since_s: None,
             retry_reached_s: None,
         };
         let first = s.params.targets[0];
@@ -533,7 +547,16 @@ impl TaskSequencer {
     fn advance_target(&mut self, t_s: f64, x: &[f64; 19], p_tray: &Vector3<f64>, q_tray: &UnitQuaternion<f64>) {
         let k = self.out.phase;
         let spec = self.params.targets[k];
-        if self.out.reached_at_s[k].is_nan() && self.at_target(&spec, p_tray, q_tray, &Vector3::from(x.v_tray())) {
+        let at = self.at_target(&spec, p_tray, q_tray, &Vector3::from(x.v_tray()));
+        let still = match spec.max_speed_mps {
+            None => true,
+            Some(_) if at => t_s - *self.still_since_s.get_or_insert(t_s) >= spec.still_s - 1e-9,
+            Some(_) => {
+                self.still_since_s = None;
+                false
+            }
+        };
+        if self.out.reached_at_s[k].is_nan() && at && still {
             self.out.reached_at_s[k] = t_s;
         }
         let reached = self.out.reached_at_s[k];
@@ -924,13 +947,7 @@ mod tests {
 
     #[test]
     fn a_target_with_a_yaw_needs_the_orientation_too() {
-        let target = TargetSpec {
-            tray: [0.55, 0.0, 0.485],
-            ee: [0.55, 0.0, 0.469],
-            idle_s: 0.0,
-            yaw_deg: Some(0.0),
-            max_speed_mps: None,
-        };
+        let target = TargetSpec { yaw_deg: Some(0.0), ..TargetSpec::at([0.55, 0.0, 0.485], [0.55, 0.0, 0.469], 0.0) };
         let p = TaskParams { targets: vec![target], settle_s: 0.0, ..Default::default() };
         let mut s = TaskSequencer::new(p).unwrap();
         let turned = |deg: f64| {
@@ -963,13 +980,8 @@ mod tests {
 
     #[test]
     fn a_place_with_a_speed_limit_waits_for_the_tray_to_stop_then_the_palm_lets_go() {
-        let place = TargetSpec {
-            tray: [0.7, 0.0, 0.485],
-            ee: [0.6, 0.0, 0.47],
-            idle_s: 0.0,
-            yaw_deg: None,
-            max_speed_mps: Some(0.05),
-        };
+        let place =
+            TargetSpec { max_speed_mps: Some(0.05), ..TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.0) };
         let release = Release { ee: [0.55, 0.0, 0.43] };
         let p = TaskParams { targets: vec![place], settle_s: 1.0, release: Some(release), ..Default::default() };
         let mut s = TaskSequencer::new(p).unwrap();
@@ -982,8 +994,15 @@ mod tests {
         s.update(0.0, &moving(0.68, 0.2));
         assert_eq!(s.output().outcome, TaskOutcome::Running);
         assert_eq!(s.output().x_des.p_ee(), [0.6, 0.0, 0.47], "the place target is pursued");
-        // Stopped 3 cm short: placed; C3 is told to keep the tray there and take the palm away.
-        s.update(0.1, &moving(0.67, 0.01));
+        // Slow 3 cm short, but only for one update, then moving again: not placed.
+        s.update(0.05, &moving(0.67, 0.01));
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "one slow estimate is not a stop");
+        s.update(0.06, &moving(0.67, 0.1));
+        s.update(0.08, &moving(0.67, 0.01));
+        s.update(0.27, &moving(0.67, 0.01));
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "slow for 0.19 s of the 0.2 s");
+        // Stopped for 0.2 s: placed; C3 is told to keep the tray there and take the palm away.
+        s.update(0.28, &moving(0.67, 0.01));
         let out = *s.output();
         assert_eq!((out.outcome, out.releasing, out.finished), (TaskOutcome::Success, true, false));
         assert_eq!(out.x_des.p_tray(), [0.67, 0.0, 0.485], "the tray's target is where it was placed");
@@ -991,12 +1010,13 @@ mod tests {
         // It stays so while settling, wherever the estimate goes, and the run then finishes.
         s.update(0.5, &moving(0.69, 0.0));
         assert_eq!(s.output().x_des.p_tray(), [0.67, 0.0, 0.485]);
-        s.update(1.1, &moving(0.69, 0.0));
+        s.update(1.3, &moving(0.69, 0.0));
         assert!(s.output().finished);
         // Without a release the final target is held.
         let p = TaskParams { targets: vec![place], settle_s: 1.0, ..Default::default() };
         let mut s = TaskSequencer::new(p).unwrap();
         s.update(0.0, &moving(0.67, 0.0));
+        s.update(0.2, &moving(0.67, 0.0));
         assert_eq!((s.output().outcome, s.output().releasing), (TaskOutcome::Success, false));
         assert_eq!(s.output().x_des.p_ee(), [0.6, 0.0, 0.47]);
         let bad = TaskParams { targets: vec![TargetSpec { max_speed_mps: Some(-1.0), ..place }], ..Default::default() };
