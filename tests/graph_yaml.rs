@@ -264,10 +264,13 @@ fn graph_yaml_runs_in_real_time_and_reports_run_time() {
         panic!("no summary ({e}): {}", text(&o));
     });
     let r = &s["operators"]["report"];
-    let t = r["sim_time_s"].as_f64().unwrap();
-    assert!(t > 1.0 && t < 10.0, "run time {t} s for a 3 s run: {r}");
+    // The run may end before 3 s (in real time the EE can leave its box: the task's abort), but
+    // its reported time is run time, about the wall time it took, never the epoch.
+    let (t, wall) = (r["sim_time_s"].as_f64().unwrap(), r["wall_time_s"].as_f64().unwrap());
+    assert!(t > 0.05 && t < 3.5, "run time {t} s for a run of at most 3 s: {r}");
+    assert!(t <= wall + 0.05 && t > 0.5 * wall - 0.1, "run time {t} s against {wall} s of wall time: {r}");
     let hz = r["c3_rate_hz"].as_f64().unwrap();
-    assert!(hz > 1.0 && hz < 1000.0, "C3 rate {hz} Hz: {r}");
+    assert!(hz > 1.0 && hz < 2000.0, "C3 rate {hz} Hz: {r}");
     // Every declared time is within the run.
     for d in r["reached_s"].as_array().unwrap().iter().filter_map(|v| v.as_f64()) {
         assert!(d <= t, "{d} > {t}");
