@@ -271,6 +271,7 @@ impl Member {
     ) -> Member {
         let io = Io {
             now_ns: 0,
+            origin_ns: 0,
             inputs: inputs
                 .iter()
                 .map(|p| InSlot {
@@ -356,6 +357,8 @@ pub(crate) struct RunCtx {
     /// Stop at this graph time (ns since start in realtime, sim time in lockstep).
     pub(crate) duration_ns: Option<u64>,
     pub(crate) start_instant: Instant,
+    /// Graph time of the run's start: 0 in lockstep, the wall clock at launch in realtime.
+    pub(crate) origin_ns: u64,
 }
 
 /// UNIX time, ns.
@@ -453,10 +456,12 @@ impl Unit {
         self.trigger_units.iter().map(|&u| p.get(u)).min().unwrap_or(u64::MAX)
     }
 
-    /// Calls every member's `start` at graph time `now_ns` (lockstep 0, realtime the wall clock).
-    pub(crate) fn start_all(&mut self, now_ns: u64) -> Result<(), OperatorError> {
+    /// Calls every member's `start` at graph time `now_ns` (lockstep 0, realtime the wall clock),
+    /// with `origin_ns` the process's run start ([`Io::secs`]).
+    pub(crate) fn start_all(&mut self, now_ns: u64, origin_ns: u64) -> Result<(), OperatorError> {
         for m in &mut self.members {
             m.io.now_ns = now_ns;
+            m.io.origin_ns = origin_ns;
             m.op.start(&mut m.io)?;
         }
         Ok(())
@@ -483,7 +488,7 @@ impl Unit {
             }
         }
         let r = self
-            .start_all(if ctx.lockstep { 0 } else { wall_ns() })
+            .start_all(if ctx.lockstep { 0 } else { wall_ns() }, ctx.origin_ns)
             .and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
         ctx.promises.raise(self.id, u64::MAX);
         self.stop_all();

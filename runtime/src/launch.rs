@@ -624,6 +624,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         stop: stop.clone(),
         duration_ns: opts.duration_ns,
         start_instant: Instant::now(),
+        origin_ns: if prep.lockstep { 0 } else { crate::exec::wall_ns() },
     });
     let mut handles = Vec::new();
     for unit in std::mem::take(&mut prep.units) {
@@ -735,7 +736,7 @@ impl Harness {
     pub fn with_options(graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result<Harness, LaunchError> {
         let mut prep = prepare(graph, reg, opts)?;
         for u in &mut prep.units {
-            u.start_all(0)?;
+            u.start_all(0, 0)?;
         }
         Ok(Harness { prep })
     }

@@ -405,6 +405,8 @@ impl<M> std::ops::Deref for In<'_, M> {
 /// Tick-time context: the time, the inputs, the output slots.
 pub struct Io {
     pub(crate) now_ns: u64,
+    /// Graph time at which this process's run started (see [`Io::secs`]).
+    pub(crate) origin_ns: u64,
     pub(crate) inputs: Vec<InSlot>,
     pub(crate) outputs: Vec<OutSlot>,
     pub(crate) finished: bool,
@@ -415,6 +417,24 @@ impl Io {
     /// Time of this activation, ns (sim time in lockstep graphs, UNIX time in realtime graphs).
     pub fn now_ns(&self) -> u64 {
         self.now_ns
+    }
+
+    /// Seconds from the start of this process's run to the graph time `ns` (negative before
+    /// it). Use this, not `ns as f64 * 1e-9`, for arithmetic in seconds: realtime graph times are
+    /// UNIX nanoseconds (~1.8e18), whose seconds as f64 resolve only 0.24 us, so two stamps 100 ns
+    /// apart can compare the wrong way round; relative to the run's start they are exact to the
+    /// nanosecond for 100 days.
+    pub fn secs(&self, ns: u64) -> f64 {
+        (ns as i128 - self.origin_ns as i128) as f64 * 1e-9
+    }
+
+    /// The graph time `s` seconds after the start of this process's run (inverse of
+    /// [`Io::secs`], rounded to the nanosecond, 0 for times before the epoch).
+    pub fn ns_at(&self, s: f64) -> u64 {
+        if !s.is_finite() {
+            return if s > 0.0 { u64::MAX } else { 0 };
+        }
+        (self.origin_ns as i128 + (s * 1e9).round() as i128).clamp(0, u64::MAX as i128) as u64
     }
 
     /// The input's latest value, or `None` if nothing has arrived yet (or it is unwired).

@@ -124,7 +124,7 @@ impl Operator for C3Op {
             SolveTime::Measured => self.last_solve_s,
         };
         let started = Instant::now();
-        let t_state_s = t_state_ns as f64 * 1e-9;
+        let t_state_s = io.secs(t_state_ns);
         let result = if release {
             self.c3.release(&x, x_des.p_ee(), t_state_s, solve_time_s, self.params.release_speed_mps)
         } else {
@@ -150,10 +150,11 @@ impl Operator for C3Op {
         d.status = status;
         let Some(plan) = plan else { return Ok(()) };
         let (nh, m) = (plan.u.ncols(), plan.lambda.nrows());
+        let t0_ns = io.ns_at(plan.t0_s);
         let msg = io.write(&self.plan);
         msg.stamp_ns = t_state_ns;
         msg.seq = self.seq;
-        msg.t0_ns = (plan.t0_s.max(0.0) * 1e9).round() as u64;
+        msg.t0_ns = t0_ns;
         msg.dt_s = plan.dt_s;
         // Knots 0..=N: the final state gets the last input (the plan ends there).
         msg.n_knots = (nh + 1) as u32;

@@ -83,10 +83,11 @@ pub struct OscOp {
 
 /// Copies a trajectory message into the OSC's type without judging it (the OSC validates,
 /// counts and rejects). A knot count beyond capacity stays visible to that validation.
-fn copy_trajectory(msg: &EeTrajectoryMsg, tr: &mut EeTrajectory) {
+/// Knot times become seconds since the run's start ([`Io::secs`]).
+fn copy_trajectory(msg: &EeTrajectoryMsg, io: &Io, tr: &mut EeTrajectory) {
     let n = (msg.n_knots as usize).min(crate::EE_TRAJECTORY_MAX_KNOTS);
     for i in 0..n {
-        tr.t_s[i] = msg.t_ns[i] as f64 * 1e-9;
+        tr.t_s[i] = io.secs(msg.t_ns[i]);
         tr.p[i] = msg.p[i];
         tr.v[i] = msg.v[i];
         tr.f[i] = msg.f[i];
@@ -139,7 +140,7 @@ impl Operator for OscOp {
         let (state, stamp) = (JointState { q: js.q, v: js.v }, js.stamp_ns);
         let fresh = match io.read_fresh(&self.ee_trajectory) {
             Some(msg) => {
-                copy_trajectory(msg, &mut self.traj);
+                copy_trajectory(msg, io, &mut self.traj);
                 true
             }
             None => false,
@@ -149,7 +150,7 @@ impl Operator for OscOp {
         // a controller taking over gets the current trajectory
         let switched = want != self.active;
         self.active = want;
-        let t_s = io.now_ns() as f64 * 1e-9;
+        let t_s = io.secs(io.now_ns());
         let out = *self.oscs[self.active].tick(&state, t_s, (fresh || switched).then_some(&self.traj));
         self.seq += 1;
         let tq = io.write(&self.torque);

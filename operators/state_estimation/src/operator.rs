@@ -77,11 +77,11 @@ impl Operator for StateEstimationOp {
             && pose.valid
         {
             // Rejections are counted inside the filter; the estimate keeps predicting.
-            self.filter.measure(pose.stamp_ns as f64 * 1e-9, pose.p.into(), pose.q_wxyz);
+            self.filter.measure(io.secs(pose.stamp_ns), pose.p.into(), pose.q_wxyz);
         }
         let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
         let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
-        let Some(tray) = self.filter.estimate(now_ns as f64 * 1e-9) else { return Ok(()) };
+        let Some(tray) = self.filter.estimate(io.secs(now_ns)) else { return Ok(()) };
         let ee = self.ee.compute(&q, &v).map_err(|e| io.error(e.to_string()))?;
         let x = lcs_state(&ee.p, &ee.v, &tray);
         if !x.iter().all(|v| v.is_finite()) {

@@ -61,7 +61,7 @@ impl Operator for TaskOp {
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now_ns = io.now_ns();
         let Some(x) = io.read_fresh(&self.state).map(|s| s.x) else { return Ok(()) };
-        let out = *self.seq_fsm.update(now_ns as f64 * 1e-9, &x);
+        let out = *self.seq_fsm.update(io.secs(now_ns), &x);
         self.seq += 1;
         // The target given: the retry's, or target `phase` of the cycle (the last while settling).
         let p = self.seq_fsm.params();
@@ -80,17 +80,19 @@ impl Operator for TaskOp {
         t.idle_s = given.idle_s;
         t.yaw_deg = given.yaw_deg;
         t.release = out.releasing;
-        let ns = |t_s: f64| (!t_s.is_nan()).then(|| (t_s * 1e9).round() as u64);
+        let ns = |t_s: f64| (!t_s.is_nan()).then(|| io.ns_at(t_s));
+        let reached_ns = out.reached_at_s.map(ns);
+        let succeeded_ns = ns(out.succeeded_at_s);
         let s = io.write(&self.status);
         s.stamp_ns = now_ns;
         s.seq = self.seq;
         s.cycle = out.cycle;
         s.phase = out.phase as u32;
-        for (dst, r) in s.reached_ns.iter_mut().zip(out.reached_at_s) {
-            *dst = ns(r);
+        for (dst, r) in s.reached_ns.iter_mut().zip(reached_ns) {
+            *dst = r;
         }
         s.cycles_done = out.cycles_done;
-        s.succeeded_ns = ns(out.succeeded_at_s);
+        s.succeeded_ns = succeeded_ns;
         s.retries = out.retries;
         s.retrying = out.retrying;
         s.done = out.finished;

@@ -36,33 +36,16 @@ pub struct TrajectoryOp {
     seq: u64,
 }
 
-fn secs(ns: u64) -> f64 {
-    ns as f64 * 1e-9
-}
-
-/// Writes an algorithm trajectory into the message (times in ns, clamped at 0).
-pub fn to_message(tr: &EeTrajectory, hold: bool, msg: &mut EeTrajectoryMsg) {
+/// Writes an algorithm trajectory into the message; `t_ns`: its knot times as graph times.
+fn to_message(tr: &EeTrajectory, t_ns: &[u64; EE_TRAJECTORY_MAX_KNOTS], hold: bool, msg: &mut EeTrajectoryMsg) {
     msg.n_knots = tr.n as u32;
     for i in 0..tr.n {
-        msg.t_ns[i] = (tr.t_s[i].max(0.0) * 1e9).round() as u64;
+        msg.t_ns[i] = t_ns[i];
         msg.p[i] = tr.p[i];
         msg.v[i] = tr.v[i];
         msg.f[i] = tr.f[i];
     }
     msg.hold = hold;
-}
-
-/// Reads a message into an algorithm trajectory and validates it (NaN, order, knot count).
-pub fn from_message(msg: &EeTrajectoryMsg, tr: &mut EeTrajectory) -> Result<(), crate::TrajectoryError> {
-    let n = msg.n_knots as usize;
-    if n == 0 || n > EE_TRAJECTORY_MAX_KNOTS {
-        return Err(crate::TrajectoryError::KnotCount { found: n, max: EE_TRAJECTORY_MAX_KNOTS });
-    }
-    tr.clear();
-    for i in 0..n {
-        tr.push(secs(msg.t_ns[i]), msg.p[i], msg.v[i], msg.f[i])?;
-    }
-    tr.validate()
 }
 
 impl Operator for TrajectoryOp {
@@ -84,24 +67,26 @@ impl Operator for TrajectoryOp {
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now_ns = io.now_ns();
-        let now = secs(now_ns);
+        let now = io.secs(now_ns);
         let Some(state) = io.read(&self.state) else { return Ok(()) };
         let p_ee = state.x.p_ee();
         if let Some(plan) = io.read_fresh(&self.plan) {
             // C3 stamps knot 0 at `t_state + tau_bar` (its own filtered solve time, which its
             // latency compensation also uses), so the knots are already shifted: no second shift.
             let view =
-                PlanView { t_state_s: secs(plan.t0_ns), dt_s: plan.dt_s, solve_time_s: 0.0, x: &plan.x, u: &plan.u };
+                PlanView { t_state_s: io.secs(plan.t0_ns), dt_s: plan.dt_s, solve_time_s: 0.0, x: &plan.x, u: &plan.u };
             // A rejected plan is counted by the generator; the previous trajectory stays.
             let _ = self.generator.on_plan(&view, now);
         }
         let tr = *self.generator.update(now, p_ee);
         let hold = self.generator.mode() != TrajectoryMode::Tracking;
         self.seq += 1;
+        let mut t_ns = [0; EE_TRAJECTORY_MAX_KNOTS];
+        t_ns.iter_mut().zip(&tr.t_s[..tr.n]).for_each(|(ns, &s)| *ns = io.ns_at(s));
         let msg = io.write(&self.out);
         msg.stamp_ns = now_ns;
         msg.seq = self.seq;
-        to_message(&tr, hold, msg);
+        to_message(&tr, &t_ns, hold, msg);
         Ok(())
     }
 
