@@ -300,7 +300,10 @@ impl Operator for SimOp {
         self.started = true;
         self.seq += 1;
         let seq = self.seq;
-        let (q, v, tau_m) = (self.sim.q(), self.sim.v(), self.sim.tau_measured());
+        // Before the first step the arm is held by `self.tau` (its gravity torque): that is what
+        // the joints measure, and where franka_io's torque-rate limit starts from.
+        let tau_m = if seq == 1 { self.tau } else { self.sim.tau_measured() };
+        let (q, v) = (self.sim.q(), self.sim.v());
         let js = io.write(&self.joint_state);
         js.stamp_ns = now_ns;
         js.seq = seq;

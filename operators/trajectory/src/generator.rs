@@ -30,6 +30,13 @@ pub struct TrajectoryParams {
     /// Every knot's EE position must lie in this box (world, m), else the plan is rejected.
     /// Default none.
     pub ee_box: Option<EeBox>,
+    /// Plan knots less than this ahead of now are skipped: the command runs from its current
+    /// position and velocity to the first knot beyond, s. Default 0.04 (about half of C3's knot
+    /// spacing). A plan that arrives before its first knot (real time: C3 solved faster than the
+    /// solve time it compensated) would otherwise make a segment of a few ms whose acceleration
+    /// the OSC clamps, replan after replan: the EE ran away in every real-time run. Lockstep
+    /// plans arrive at their first knot, which is skipped either way.
+    pub min_knot_lead_s: f64,
 }
 
 /// An axis-aligned box in world, m.
@@ -55,6 +62,7 @@ impl Default for TrajectoryParams {
             max_plan_lead_s: 0.1,
             max_force_n: 50.0,
             ee_box: None,
+            min_knot_lead_s: 0.04,
         }
     }
 }
@@ -136,6 +144,13 @@ impl TrajectoryParams {
                 return Err(PlanError::Param { field, value, rule: "must be a positive number" });
             }
         }
+        if !(self.min_knot_lead_s.is_finite() && (0.0..=1.0).contains(&self.min_knot_lead_s)) {
+            return Err(PlanError::Param {
+                field: "min_knot_lead_s",
+                value: self.min_knot_lead_s,
+                rule: "must be in [0, 1] s",
+            });
+        }
         if let Some(b) = &self.ee_box
             && let Some(a) = (0..3).find(|&a| !(b.min[a].is_finite() && b.max[a].is_finite() && b.min[a] < b.max[a]))
         {
@@ -187,7 +202,7 @@ pub struct TrajectoryGenerator {
     rejected: RejectionCounts,
 }
 
-/// Gap below which a plan knot is considered to coincide with the switch knot, s.
+/// Gap below which a plan knot coincides with the switch knot, s (with `min_knot_lead_s` 0).
 const MIN_KNOT_GAP_S: f64 = 1e-4;
 
 impl TrajectoryGenerator {
@@ -235,7 +250,7 @@ impl TrajectoryGenerator {
     }
 
     /// Takes a new plan at time `t_now_s`. The new trajectory starts from the current command
-    /// (position, velocity, force) so the switch is continuous; plan knots at or before `t_now_s`
+    /// (position, velocity, force) so the switch is continuous; plan knots less than `min_knot_lead_s` after `t_now_s`
     /// are dropped. A plan is checked at the door: its shape, finite values, its age both ways
     /// (from the future, or already older than `max_plan_age_s`), newer than the plan being
     /// followed, every knot's force within `max_force_n` and EE position within `ee_box`. A bad
@@ -266,7 +281,7 @@ impl TrajectoryGenerator {
         }
         for (i, (x, u)) in plan.x.iter().zip(plan.u).enumerate() {
             let t = plan.t_state_s + shift + i as f64 * plan.dt_s;
-            if t <= t_now_s + MIN_KNOT_GAP_S {
+            if t <= t_now_s + self.params.min_knot_lead_s.max(MIN_KNOT_GAP_S) {
                 continue;
             }
             // check_plan bounds the knot count, so the trajectory cannot overflow.
@@ -402,7 +417,7 @@ mod tests {
 
     #[test]
     fn knot_times_are_shifted_by_the_filtered_solve_time() {
-        let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
+        let mut g = TrajectoryGenerator::new(TrajectoryParams { min_knot_lead_s: 0.0, ..Default::default() }).unwrap();
         let (x, u) = plan(0.5, 0.1, 10.0);
         g.update(1.0, [0.5, 0.0, 0.45]);
         g.on_plan(&PlanView { t_state_s: 1.0, dt_s: 0.075, solve_time_s: 0.02, x: &x, u: &u }, 1.0).unwrap();
@@ -414,6 +429,36 @@ mod tests {
         // Second plan: the filter moves 5 % of the way to the new solve time.
         g.on_plan(&PlanView { t_state_s: 1.05, dt_s: 0.075, solve_time_s: 0.04, x: &x, u: &u }, 1.06).unwrap();
         assert!((g.filtered_solve_time_s() - (0.05 * 0.04 + 0.95 * 0.02)).abs() < 1e-15);
+    }
+
+    /// Real time: C3 solves in 1 ms but stamps its first knot 19 ms ahead (the solve time it
+    /// compensates), and replans every 1 ms; the plans follow one line 5 mm ahead of the
+    /// resting command. Blending into that first knot makes a segment of 19 ms or less per
+    /// replan: the command accelerates at hundreds of m/s^2 (the OSC clamps it at 10, and the EE
+    /// ran away). Skipping knots closer than `min_knot_lead_s` keeps it under the clamp (7.7).
+    #[test]
+    fn plans_that_arrive_before_their_first_knot_make_no_short_segments() {
+        let peak_accel = |min_knot_lead_s: f64| {
+            let mut g = TrajectoryGenerator::new(TrajectoryParams {
+                shift_by_solve_time: false,
+                min_knot_lead_s,
+                ..Default::default()
+            })
+            .unwrap();
+            g.update(0.0, [0.5, 0.0, 0.45]);
+            let mut peak: f64 = 0.0;
+            for k in 0..200 {
+                let now = 1e-3 * k as f64;
+                let (x, u) = plan(0.505 + 0.1 * (now + 0.019), 0.1, 0.0);
+                g.on_plan(&PlanView { t_state_s: now + 0.019, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, now)
+                    .unwrap();
+                peak = peak.max(g.sample(now).a.norm());
+            }
+            peak
+        };
+        let (skipped, blended) = (peak_accel(0.04), peak_accel(0.0));
+        assert!(skipped < 10.0, "with the default lead the command accelerates at {skipped} m/s^2");
+        assert!(blended > 50.0, "the short segments reach {blended} m/s^2 (the test would not see the fault)");
     }
 
     #[test]
