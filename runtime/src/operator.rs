@@ -257,6 +257,7 @@ pub struct Setup {
     pub(crate) clock_step_ns: Option<u64>,
     pub(crate) latency_ns: u64,
     pub(crate) triggers: Option<Vec<usize>>,
+    pub(crate) realtime: bool,
     /// Folder of the graph file; relative paths in parameters are resolved from it.
     pub(crate) base_dir: std::path::PathBuf,
 }
@@ -279,6 +280,7 @@ impl Setup {
             clock_step_ns: None,
             latency_ns: 0,
             triggers: None,
+            realtime: false,
             base_dir: std::path::PathBuf::new(),
         }
     }
@@ -293,6 +295,13 @@ impl Setup {
 
     fn port_err(&self, message: String) -> OperatorError {
         OperatorError::Port { operator: self.operator.clone(), message }
+    }
+
+    /// The graph runs on the wall clock (`clock: realtime`): computation takes real time, so work
+    /// that would stall a fixed-rate tick belongs on a thread of its own. False in lockstep, where
+    /// time waits for every tick.
+    pub fn realtime(&self) -> bool {
+        self.realtime
     }
 
     /// This operator's name in the graph.

@@ -15,7 +15,7 @@
 
 use std::time::Duration;
 
-use crate::camera::{Camera, CameraParams, FrameClock, MonoImage, SceneParams, render_scene};
+use crate::camera::{CameraParams, CameraRig};
 use crate::push::{Push, PushTrigger};
 use crate::scene::{Payload, TrayEdit};
 use crate::{NV, Sim};
@@ -176,7 +176,7 @@ struct AppliedPush {
 pub struct SimOp {
     sim: Sim,
     tau: [f64; NV],
-    camera: Option<(Camera, FrameClock, MonoImage)>,
+    camera: Option<CameraRig>,
     mocap_period_ns: Option<u64>,
     next_mocap_ns: u64,
     pushes: Vec<PushRun>,
@@ -222,12 +222,9 @@ impl Operator for SimOp {
         let g = palmflow_model::gravity(model, &mut data, &sim.q()).map_err(|e| err(e.to_string()))?;
         let mut tau = [0.0; NV];
         tau.iter_mut().zip(g.iter()).for_each(|(t, g)| *t = *g);
+        // Realtime: the image is rendered off the simulator's thread, which must keep 1 kHz.
         let camera = if p.camera_enabled {
-            let cam = Camera::new(p.camera.clone(), SceneParams::default())
-                .map_err(|e| err(format!("params.camera: {e}")))?;
-            let clock = FrameClock::new(&p.camera);
-            let img = cam.new_image();
-            Some((cam, clock, img))
+            Some(CameraRig::new(&p.camera, setup.realtime()).map_err(|e| err(format!("params.camera: {e}")))?)
         } else {
             None
         };
@@ -354,28 +351,32 @@ impl Operator for SimOp {
             m.q_wxyz = q_wxyz;
             m.valid = true;
         }
-        if let Some((cam, clock, img)) = &mut self.camera
-            && let Some(frame) = clock.poll(now_ns)
-        {
+        if let Some(cam) = &mut self.camera {
             let x_w_ee = self.sim.ee_pose().unwrap_or_else(nalgebra::Isometry3::identity);
-            render_scene(cam, &x_w_tray, &x_w_ee, frame.index, img).map_err(|e| io.error(e.to_string()))?;
-            let out = io.write(&self.image);
-            out.stamp_ns = frame.capture_ns;
-            out.seq = frame.index;
-            out.width = img.width;
-            out.height = img.height;
-            out.data.clear();
-            out.data.extend_from_slice(&img.data);
+            let frame = cam.tick(now_ns, &x_w_tray, &x_w_ee).map_err(|e| io.error(format!("camera: {e}")))?;
+            if let Some(frame) = frame {
+                let out = io.write(&self.image);
+                out.stamp_ns = frame.capture_ns;
+                out.seq = frame.index;
+                out.width = frame.image.width;
+                out.height = frame.image.height;
+                out.data.clear();
+                out.data.extend_from_slice(&frame.image.data);
+            }
         }
         Ok(())
     }
 
     fn report(&mut self, _run: &RunEnd) -> Option<serde_json::Value> {
-        if self.pushes.is_empty() {
-            return None;
+        let mut r = serde_json::Map::new();
+        if !self.pushes.is_empty() {
+            let pushes: Vec<_> =
+                self.pushes.iter().map(|r| serde_json::json!({ "push": r.push, "applied": r.applied })).collect();
+            r.insert("pushes".into(), pushes.into());
         }
-        let pushes: Vec<_> =
-            self.pushes.iter().map(|r| serde_json::json!({ "push": r.push, "applied": r.applied })).collect();
-        Some(serde_json::json!({ "pushes": pushes }))
+        if let Some(cam) = self.camera.as_ref().filter(|c| c.dropped() > 0) {
+            r.insert("camera_frames_dropped".into(), cam.dropped().into());
+        }
+        (!r.is_empty()).then_some(serde_json::Value::Object(r))
     }
 }

@@ -31,11 +31,13 @@
 mod clock;
 mod geometry;
 mod render;
+mod rig;
 mod scene;
 pub mod tag36h11;
 
 pub use clock::{CapturedFrame, FrameClock};
 pub use render::{Camera, MonoImage, render_scene};
+pub use rig::{CameraRig, Frame};
 pub use scene::{BoxParams, CameraParams, SceneParams, TagPlacement, default_tag_layout};
 
 /// Bad camera or scene parameters, or a wrong output buffer.
