@@ -14,7 +14,7 @@
 use std::any::Any;
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Mutex, OnceLock, TryLockError};
 use std::time::{Duration, Instant};
 
 use palmflow_messages::{CodecError, LoopDiagnostics, Message, WireMeta};
@@ -61,28 +61,38 @@ fn to_json<M: Message>(v: &dyn Any) -> serde_json::Value {
     serde_json::to_value(v.downcast_ref::<M>().expect("erased type")).unwrap_or(serde_json::Value::Null)
 }
 
-/// Wakes one unit thread.
+/// Wakes one unit thread. Lock-free on the notifying side (a counter and an unpark), so a
+/// 1 kHz loop never waits on a consumer that was preempted while it held a lock.
 #[derive(Default)]
 pub(crate) struct Signal {
-    count: Mutex<u64>,
-    cv: Condvar,
+    count: AtomicU64,
+    waiter: OnceLock<std::thread::Thread>,
 }
 
 impl Signal {
     pub(crate) fn notify(&self) {
-        let mut c = self.count.lock().unwrap_or_else(|e| e.into_inner());
-        *c = c.wrapping_add(1);
-        self.cv.notify_one();
+        self.count.fetch_add(1, Ordering::AcqRel);
+        if let Some(t) = self.waiter.get() {
+            t.unpark();
+        }
     }
-    /// Waits until notified after `seen` (or `timeout`), then updates `seen`.
+    /// Waits until notified after `seen` (or `timeout`), then updates `seen`. Only the unit's
+    /// own thread waits (the first caller becomes the one woken).
     pub(crate) fn wait(&self, seen: &mut u64, timeout: Duration) {
-        let c = self.count.lock().unwrap_or_else(|e| e.into_inner());
-        let c = if *c == *seen {
-            self.cv.wait_timeout(c, timeout).map(|(g, _)| g).unwrap_or_else(|e| e.into_inner().0)
-        } else {
-            c
-        };
-        *seen = *c;
+        let me = self.waiter.get_or_init(std::thread::current);
+        let deadline = Instant::now() + timeout;
+        loop {
+            let c = self.count.load(Ordering::Acquire);
+            if c != *seen {
+                *seen = c;
+                return;
+            }
+            let now = Instant::now();
+            if now >= deadline || me.id() != std::thread::current().id() {
+                return;
+            }
+            std::thread::park_timeout(deadline - now);
+        }
     }
 }
 
@@ -90,6 +100,9 @@ impl Signal {
 pub(crate) trait Edge: Send + Sync {
     /// Appends a copy of `value` (drops the oldest sample beyond the capacity).
     fn push(&self, value: &dyn Any, meta: SampleMeta);
+    /// As `push` if the queue's lock is free within a few microseconds; false (nothing pushed)
+    /// if the consumer holds it longer (it may have been preempted while holding it).
+    fn try_push(&self, value: &dyn Any, meta: SampleMeta) -> bool;
     /// Moves samples visible at `t_vis` into `slot` (the latest one, or the next one for queued
     /// inputs). True if `slot` changed.
     fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool;
@@ -124,10 +137,9 @@ impl<M: Message> TypedEdge<M> {
     }
 }
 
-impl<M: Message> Edge for TypedEdge<M> {
-    fn push(&self, value: &dyn Any, meta: SampleMeta) {
+impl<M: Message> TypedEdge<M> {
+    fn push_locked(&self, q: &mut EdgeQ<M>, value: &dyn Any, meta: SampleMeta) {
         let value = value.downcast_ref::<M>().expect("edge type checked at graph load");
-        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
         if q.items.len() >= self.cap {
             if let Some((old, _)) = q.items.pop_front() {
                 q.free.push(old);
@@ -137,6 +149,33 @@ impl<M: Message> Edge for TypedEdge<M> {
         let mut slot = q.free.pop().unwrap_or_default();
         slot.clone_from(value);
         q.items.push_back((slot, meta));
+    }
+}
+
+/// Attempts of `try_lock` before a non-blocking push gives up (about 5-20 us in all).
+const TRY_PUSH_SPINS: u32 = 200;
+
+impl<M: Message> Edge for TypedEdge<M> {
+    fn push(&self, value: &dyn Any, meta: SampleMeta) {
+        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        self.push_locked(&mut q, value, meta);
+    }
+
+    fn try_push(&self, value: &dyn Any, meta: SampleMeta) -> bool {
+        for _ in 0..TRY_PUSH_SPINS {
+            match self.q.try_lock() {
+                Ok(mut q) => {
+                    self.push_locked(&mut q, value, meta);
+                    return true;
+                }
+                Err(TryLockError::Poisoned(e)) => {
+                    self.push_locked(&mut e.into_inner(), value, meta);
+                    return true;
+                }
+                Err(TryLockError::WouldBlock) => std::hint::spin_loop(),
+            }
+        }
+        false
     }
 
     fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool {
@@ -223,19 +262,45 @@ pub(crate) struct OutPort {
     /// The recorder's queue of this stream ([`crate::record::Recorder`]).
     pub(crate) record: Option<Arc<dyn Edge>>,
     pub(crate) buf: Vec<u8>,
+    /// Never wait on a consumer's queue (a loop's ports in a realtime graph): a sample whose
+    /// queue stays locked is dropped for that consumer and counted in `busy_dropped`.
+    pub(crate) nonblocking: bool,
+    /// Samples not handed to a consumer (or the recorder) whose queue was busy.
+    pub(crate) busy_dropped: u64,
 }
 
 impl OutPort {
     pub(crate) fn new(stream: String, erased: Erased) -> OutPort {
-        OutPort { stream, erased, seq: 0, local: Vec::new(), remote: None, record: None, buf: Vec::with_capacity(256) }
+        OutPort {
+            stream,
+            erased,
+            seq: 0,
+            local: Vec::new(),
+            remote: None,
+            record: None,
+            buf: Vec::with_capacity(256),
+            nonblocking: false,
+            busy_dropped: 0,
+        }
     }
 
     pub(crate) fn publish(&mut self, value: &dyn Any, stamp_ns: u64) {
         let meta = SampleMeta { seq: self.seq, stamp_ns };
         self.seq += 1;
+        let nonblocking = self.nonblocking;
+        let push = |edge: &dyn Edge, dropped: &mut u64| {
+            if !nonblocking {
+                edge.push(value, meta);
+                return true;
+            }
+            let pushed = edge.try_push(value, meta);
+            *dropped += (!pushed) as u64;
+            pushed
+        };
         for (edge, signal) in &self.local {
-            edge.push(value, meta);
-            signal.notify();
+            if push(&**edge, &mut self.busy_dropped) {
+                signal.notify();
+            }
         }
         if let Some(remote) = self.remote.as_mut() {
             if remote.wanted() {
@@ -247,7 +312,7 @@ impl OutPort {
             }
         }
         if let Some(queue) = &self.record {
-            queue.push(value, meta);
+            push(&**queue, &mut self.busy_dropped);
         }
     }
 }
@@ -476,6 +541,9 @@ impl Unit {
     /// The unit's thread body. Returns the unit's report, how it ended, and its operators (for
     /// their end-of-run [`crate::Operator::report`]).
     pub(crate) fn run(mut self, ctx: &RunCtx) -> UnitEnd {
+        // This thread is the one the unit's signal wakes.
+        let mut seen = 0;
+        self.signal.wait(&mut seen, Duration::ZERO);
         if let Some(t) = self.timing.as_mut()
             && let Some(p) = t.rt_priority
         {
@@ -507,6 +575,13 @@ impl Unit {
             deadline_misses: diag.map(|d| d.deadline_misses),
             max_cycle_ns: diag.map(|d| d.max_cycle_ns),
             rt_priority: self.timing.as_ref().and_then(|t| t.rt_applied),
+            busy_dropped: self
+                .members
+                .iter()
+                .flat_map(|m| m.outs.iter())
+                .filter(|o| o.busy_dropped > 0)
+                .map(|o| (o.stream.clone(), o.busy_dropped))
+                .collect(),
         };
         let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();
         UnitEnd { report, result: r, ops }
@@ -601,4 +676,67 @@ pub(crate) struct UnitEnd {
     pub(crate) report: crate::launch::UnitSummary,
     pub(crate) result: Result<(), OperatorError>,
     pub(crate) ops: Vec<(String, Box<dyn DynOperator>)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A consumer thread holding its queue's lock (preempted, or slow) for 300 ms: a blocking
+    /// port waits that long; a realtime loop's port drops the sample for it, counts it, and goes
+    /// on within microseconds.
+    #[test]
+    fn a_nonblocking_port_never_waits_on_a_locked_queue() {
+        let publish_while_locked = |nonblocking: bool| {
+            let edge = Arc::new(TypedEdge::<LoopDiagnostics>::new(8));
+            let mut port = OutPort::new("g/op/out".into(), Erased::of::<LoopDiagnostics>());
+            port.nonblocking = nonblocking;
+            port.local.push((edge.clone(), Arc::new(Signal::default())));
+            let (locked_tx, locked_rx) = std::sync::mpsc::channel();
+            let holder = {
+                let edge = edge.clone();
+                std::thread::spawn(move || {
+                    let _q = edge.q.lock().unwrap();
+                    locked_tx.send(()).unwrap();
+                    std::thread::sleep(Duration::from_millis(300));
+                })
+            };
+            locked_rx.recv().unwrap();
+            let t = Instant::now();
+            port.publish(&LoopDiagnostics::default(), 1);
+            let waited = t.elapsed();
+            holder.join().unwrap();
+            port.publish(&LoopDiagnostics::default(), 2);
+            let queued = edge.q.lock().unwrap().items.len();
+            (waited, port.busy_dropped, queued)
+        };
+        let (waited, dropped, queued) = publish_while_locked(true);
+        assert!(waited < Duration::from_millis(5), "the loop's port waited {waited:?}");
+        assert_eq!((dropped, queued), (1, 1), "the locked sample is dropped and counted, the next delivered");
+        let (waited, dropped, queued) = publish_while_locked(false);
+        assert!(waited >= Duration::from_millis(200), "a blocking port waits for the lock ({waited:?})");
+        assert_eq!((dropped, queued), (0, 2));
+    }
+
+    /// The notifying side of a signal takes no lock; the waiter wakes on a notify, not only at
+    /// its timeout.
+    #[test]
+    fn a_signal_wakes_its_waiter() {
+        let s = Arc::new(Signal::default());
+        let waiter = {
+            let s = s.clone();
+            std::thread::spawn(move || {
+                let mut seen = 0;
+                s.wait(&mut seen, Duration::ZERO); // registers this thread
+                let t = Instant::now();
+                s.wait(&mut seen, Duration::from_secs(5));
+                (seen, t.elapsed())
+            })
+        };
+        std::thread::sleep(Duration::from_millis(50));
+        s.notify();
+        let (seen, waited) = waiter.join().unwrap();
+        assert_eq!(seen, 1);
+        assert!(waited < Duration::from_secs(2), "woke after {waited:?} (the timeout, not the notify)");
+    }
 }

@@ -117,6 +117,11 @@ pub struct UnitSummary {
     pub max_cycle_ns: Option<u64>,
     /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
     pub rt_priority: Option<u8>,
+    /// Per output stream: samples this loop did not hand to a consumer in another thread (or
+    /// the recorder) whose queue stayed locked (realtime loops never wait on one). Only streams
+    /// with drops.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub busy_dropped: BTreeMap<String, u64>,
 }
 
 struct UnitPlan {
@@ -314,6 +319,11 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let mut port =
                 OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
             port.seq = 0;
+            // A realtime loop never waits on a consumer's queue (see OutPort::nonblocking).
+            port.nonblocking = !lockstep;
+            for m in units[lu].members.iter_mut() {
+                m.outs.iter_mut().for_each(|o| o.nonblocking = !lockstep);
+            }
             units[lu].timing = Some(LoopTiming {
                 deadline_ns: lp.deadline_ns.unwrap_or(0),
                 rt_priority: lp.rt_priority,
@@ -433,15 +443,21 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
                 let always = consumer_ops(oi, kind.outputs[o].name).iter().any(|&c| !local(&graph.operators[c]));
                 has_remote_consumer[gu] |= always;
-                // a consumer that reads every sample (queued input) must not lose any: Block
+                // A remote consumer that reads every sample (queued input) must not lose any:
+                // Block, except from a realtime loop, which never waits on the network (a link
+                // cut or a slow reader would stop its torque output). Local queued readers do not
+                // concern the Zenoh publisher.
                 let port = kind.outputs[o].name;
                 let pname = &graph.operators[oi].name;
-                let queued = graph.operators.iter().any(|c| {
-                    c.inputs
-                        .iter()
-                        .any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
+                let queued_remote = graph.operators.iter().any(|c| {
+                    !local(c)
+                        && c.inputs
+                            .iter()
+                            .any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
                 });
-                let congestion = if queued { CongestionControl::Block } else { data_cc };
+                let in_loop = graph.operators[oi].loop_name.is_some();
+                let congestion =
+                    if queued_remote && (lockstep || !in_loop) { CongestionControl::Block } else { data_cc };
                 let qos = StreamQos { priority: unit_priority[gu], congestion };
                 out.remote = Some(Box::new(ZenohSink::new(&session, &out.stream.clone(), qos, always)?));
             }

@@ -961,6 +961,7 @@ mod tests {
                 deadline_misses: Some(1),
                 max_cycle_ns: Some(950_000),
                 rt_priority: Some(80),
+                busy_dropped: Default::default(),
             },
             UnitSummary {
                 name: "report".into(),
@@ -969,6 +970,7 @@ mod tests {
                 deadline_misses: None,
                 max_cycle_ns: None,
                 rt_priority: None,
+                busy_dropped: Default::default(),
             },
         ];
         let s = log.summary(4.0, &units);
