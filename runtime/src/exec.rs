@@ -250,6 +250,10 @@ pub(crate) trait RemoteSink: Send {
     fn wanted(&self) -> bool;
     /// Sends an encoded sample.
     fn send(&mut self, bytes: &[u8]);
+    /// Samples that never reached the network (a hand-off to a sender thread that was full).
+    fn dropped(&self) -> u64 {
+        0
+    }
 }
 
 /// One output port of a local operator.
@@ -579,8 +583,8 @@ impl Unit {
                 .members
                 .iter()
                 .flat_map(|m| m.outs.iter())
-                .filter(|o| o.busy_dropped > 0)
-                .map(|o| (o.stream.clone(), o.busy_dropped))
+                .map(|o| (o.stream.clone(), o.busy_dropped + o.remote.as_ref().map_or(0, |r| r.dropped())))
+                .filter(|(_, n)| *n > 0)
                 .collect(),
         };
         let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();

@@ -17,7 +17,7 @@ use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
-use crate::transport::{self, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
+use crate::transport::{self, LoopSender, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
 
 /// Launch failures.
 #[derive(Debug, thiserror::Error)]
@@ -173,6 +173,8 @@ pub struct Prepared {
     shutting_down: Arc<AtomicBool>,
     graph_name: String,
     machine: String,
+    /// Per unit: the sender thread of a realtime loop's Zenoh streams.
+    senders: Vec<Option<LoopSender>>,
 }
 
 struct RemoteInput {
@@ -400,6 +402,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     // 6. zenoh
     let mut keep: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
     let mut stats = Vec::new();
+    let mut senders: Vec<Option<LoopSender>> = Vec::new();
     let mut session_out = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     if let Some(scfg) = &opts.session {
@@ -436,6 +439,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             })
             .collect();
         let data_cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
+        // A realtime loop's streams leave through a sender thread of its own (LoopSender).
+        senders = units.iter().map(|u| (!lockstep && u.timing.is_some()).then(LoopSender::new)).collect();
         let mut has_remote_consumer = vec![false; n_units];
         for (&oi, &(lu, m)) in &member_at {
             let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
@@ -459,19 +464,27 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 let congestion =
                     if queued_remote && (lockstep || !in_loop) { CongestionControl::Block } else { data_cc };
                 let qos = StreamQos { priority: unit_priority[gu], congestion };
-                out.remote = Some(Box::new(ZenohSink::new(&session, &out.stream.clone(), qos, always)?));
+                let sink = ZenohSink::new(&session, &out.stream.clone(), qos, always)?;
+                out.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
+                    Some(sender) => Box::new(sender.add(sink)),
+                    None => Box::new(sink),
+                });
             }
         }
-        for u in units.iter_mut() {
+        for (lu, u) in units.iter_mut().enumerate() {
             let prio = unit_priority[u.id];
             if let Some(t) = u.timing.as_mut() {
                 let key = t.port.stream.clone();
-                t.port.remote = Some(Box::new(ZenohSink::new(
+                let sink = ZenohSink::new(
                     &session,
                     &key,
                     StreamQos { priority: prio, congestion: CongestionControl::Drop },
                     false,
-                )?));
+                )?;
+                t.port.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
+                    Some(sender) => Box::new(sender.add(sink)),
+                    None => Box::new(sink),
+                });
             }
         }
         // remote inputs
@@ -599,6 +612,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         stats,
         remote_machines,
         shutting_down,
+        senders,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
     })
@@ -643,6 +657,20 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         start_instant: Instant::now(),
         origin_ns: if prep.lockstep { 0 } else { crate::exec::wall_ns() },
     });
+    let senders_stop = Arc::new(AtomicBool::new(false));
+    let mut sender_threads = Vec::new();
+    for (sender, unit) in std::mem::take(&mut prep.senders).into_iter().zip(&prep.units) {
+        if let Some(s) = sender {
+            sender_threads.push(
+                s.spawn(
+                    &unit.name,
+                    unit.timing.as_ref().and_then(|t| t.rt_priority).map(|p| p.saturating_sub(1).max(1)),
+                    senders_stop.clone(),
+                )
+                    .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,
+            );
+        }
+    }
     let mut handles = Vec::new();
     for unit in std::mem::take(&mut prep.units) {
         let ctx = ctx.clone();
@@ -673,6 +701,11 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 });
             }
         }
+    }
+    senders_stop.store(true, Ordering::Release);
+    for t in sender_threads {
+        t.thread().unpark();
+        let _ = t.join();
     }
     shutting.store(true, Ordering::Release);
     if prep.session.is_some() && !prep.remote_machines.is_empty() {

@@ -141,6 +141,115 @@ impl RemoteSink for ZenohSink {
     }
 }
 
+/// One stream's hand-off slot between a loop and its sender thread: the newest encoded sample
+/// not yet sent (drop-oldest).
+struct Mailbox {
+    slot: Mutex<(Vec<u8>, bool)>,
+    /// Samples replaced before the sender took them, or not handed over (slot busy).
+    dropped: AtomicU64,
+}
+
+/// The sending side of a loop's streams: a thread that makes the Zenoh puts, so the loop thread
+/// never waits on the network (a link cut, a slow reader) and never allocates for a put. Each
+/// stream keeps only its newest unsent sample; older ones are dropped and counted.
+pub(crate) struct LoopSender {
+    streams: Vec<(Arc<Mailbox>, ZenohSink)>,
+    signal: Arc<crate::exec::Signal>,
+}
+
+/// The loop's end of one stream of a [`LoopSender`].
+pub(crate) struct HandOffSink {
+    mailbox: Arc<Mailbox>,
+    signal: Arc<crate::exec::Signal>,
+    matching: Arc<AtomicBool>,
+    always: bool,
+    spare: Vec<u8>,
+}
+
+impl LoopSender {
+    pub(crate) fn new() -> LoopSender {
+        LoopSender { streams: Vec::new(), signal: Arc::new(crate::exec::Signal::default()) }
+    }
+
+    /// Routes a publisher through this sender; the returned sink goes on the loop's port.
+    pub(crate) fn add(&mut self, sink: ZenohSink) -> HandOffSink {
+        let mailbox = Arc::new(Mailbox { slot: Mutex::new((Vec::with_capacity(256), false)), dropped: AtomicU64::new(0) });
+        let h = HandOffSink {
+            mailbox: mailbox.clone(),
+            signal: self.signal.clone(),
+            matching: sink.matching.clone(),
+            always: sink.always,
+            spare: Vec::with_capacity(256),
+        };
+        self.streams.push((mailbox, sink));
+        h
+    }
+
+    /// Starts the thread (at SCHED_FIFO `rt_priority` where allowed: the loop's priority less
+    /// one, so the other threads of the process do not starve it); it ends when `stop` is set
+    /// (after a last flush).
+    pub(crate) fn spawn(
+        self,
+        name: &str,
+        rt_priority: Option<u8>,
+        stop: Arc<AtomicBool>,
+    ) -> std::io::Result<std::thread::JoinHandle<()>> {
+        std::thread::Builder::new().name(format!("{name}-send")).spawn(move || {
+            if let Some(p) = rt_priority {
+                // Without the privilege the thread runs at the default priority (the loop warns).
+                let _ = crate::rt::set_current_thread_fifo(p);
+            }
+            let mut streams = self.streams;
+            let mut buf = Vec::with_capacity(256);
+            let mut seen = 0;
+            loop {
+                let stopping = stop.load(Ordering::Acquire);
+                for (mb, sink) in streams.iter_mut() {
+                    let full = {
+                        let mut slot = mb.slot.lock().unwrap_or_else(|e| e.into_inner());
+                        let full = std::mem::replace(&mut slot.1, false);
+                        if full {
+                            std::mem::swap(&mut slot.0, &mut buf);
+                        }
+                        full
+                    };
+                    if full {
+                        sink.send(&buf);
+                    }
+                }
+                if stopping {
+                    return;
+                }
+                self.signal.wait(&mut seen, Duration::from_millis(50));
+            }
+        })
+    }
+}
+
+impl RemoteSink for HandOffSink {
+    fn wanted(&self) -> bool {
+        self.always || self.matching.load(Ordering::Acquire)
+    }
+    fn dropped(&self) -> u64 {
+        self.mailbox.dropped.load(Ordering::Relaxed)
+    }
+    fn send(&mut self, bytes: &[u8]) {
+        self.spare.clear();
+        self.spare.extend_from_slice(bytes);
+        let Ok(mut slot) = self.mailbox.slot.try_lock() else {
+            self.mailbox.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        };
+        if slot.1 {
+            self.mailbox.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        std::mem::swap(&mut slot.0, &mut self.spare);
+        slot.1 = true;
+        drop(slot);
+        self.signal.notify();
+    }
+}
+
 /// Counters of a received stream.
 #[derive(Debug, Default)]
 pub struct StreamStats {
