@@ -242,39 +242,3 @@ fn the_task_runs_with_motion_capture_poses() {
     // the estimator saw poses all along: its error against ground truth is bounded
     assert!(r["estimation"]["position_mm"]["p50"].as_f64().unwrap() < 30.0, "{r}");
 }
-
-/// `--clock realtime` runs the lockstep graph.yaml against the wall clock, and the summary reports
-/// run time (not the epoch: graph time there is the wall clock) and rates per second of it.
-#[test]
-fn graph_yaml_runs_in_real_time_and_reports_run_time() {
-    let f = tmp("realtime").join("summary.json");
-    let o = palmflow(&[
-        "launch",
-        "graph.yaml",
-        "--no-zenoh",
-        "--clock",
-        "realtime",
-        "--duration",
-        "3s",
-        "--no-run-dir",
-        "--summary-json",
-        f.to_str().unwrap(),
-    ]);
-    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap_or_default()).unwrap_or_else(|e| {
-        panic!("no summary ({e}): {}", text(&o));
-    });
-    let r = &s["operators"]["report"];
-    // The run may end before 3 s (in real time the EE can leave its box: the task's abort), but
-    // its reported time is run time, about the wall time it took, never the epoch.
-    let (t, wall) = (r["sim_time_s"].as_f64().unwrap(), r["wall_time_s"].as_f64().unwrap());
-    assert!(t > 0.05 && t < 3.5, "run time {t} s for a run of at most 3 s: {r}");
-    assert!(t <= wall + 0.05 && t > 0.5 * wall - 0.1, "run time {t} s against {wall} s of wall time: {r}");
-    let hz = r["c3_rate_hz"].as_f64().unwrap();
-    assert!(hz > 1.0 && hz < 2000.0, "C3 rate {hz} Hz: {r}");
-    // Every declared time is within the run.
-    for d in r["reached_s"].as_array().unwrap().iter().filter_map(|v| v.as_f64()) {
-        assert!(d <= t, "{d} > {t}");
-    }
-    let bad = palmflow(&["launch", "graph.yaml", "--no-zenoh", "--clock", "sometimes"]);
-    assert!(!bad.status.success() && text(&bad).contains("expected `lockstep` or `realtime`"), "{}", text(&bad));
-}

@@ -667,7 +667,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                     unit.timing.as_ref().and_then(|t| t.rt_priority).map(|p| p.saturating_sub(1).max(1)),
                     senders_stop.clone(),
                 )
-                    .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,
+                .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,
             );
         }
     }

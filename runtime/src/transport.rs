@@ -173,7 +173,8 @@ impl LoopSender {
 
     /// Routes a publisher through this sender; the returned sink goes on the loop's port.
     pub(crate) fn add(&mut self, sink: ZenohSink) -> HandOffSink {
-        let mailbox = Arc::new(Mailbox { slot: Mutex::new((Vec::with_capacity(256), false)), dropped: AtomicU64::new(0) });
+        let mailbox =
+            Arc::new(Mailbox { slot: Mutex::new((Vec::with_capacity(256), false)), dropped: AtomicU64::new(0) });
         let h = HandOffSink {
             mailbox: mailbox.clone(),
             signal: self.signal.clone(),

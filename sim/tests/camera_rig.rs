@@ -35,10 +35,17 @@ fn threaded_frames_equal_the_inline_ones_and_come_within_a_frame_period() {
     // Every frame captured early enough arrives, identical, before the next capture.
     let delivered: Vec<_> = got.iter().map(|g| g.0).collect();
     for (index, capture_ns, data) in expected.iter().filter(|e| e.1 < 450_000_000) {
-        let g = got.iter().find(|g| g.0 == *index).unwrap_or_else(|| panic!("frame {index} never delivered: {delivered:?}"));
+        let g = got
+            .iter()
+            .find(|g| g.0 == *index)
+            .unwrap_or_else(|| panic!("frame {index} never delivered: {delivered:?}"));
         assert_eq!(g.1, *capture_ns, "frame {index}: stamped with its capture time");
         assert!(g.2 == *data, "frame {index}: the threaded image differs from the inline one");
-        assert!(g.3 - capture_ns < 34_000_000, "frame {index} delivered {} ms after capture", (g.3 - capture_ns) / 1_000_000);
+        assert!(
+            g.3 - capture_ns < 34_000_000,
+            "frame {index} delivered {} ms after capture",
+            (g.3 - capture_ns) / 1_000_000
+        );
     }
 }
 
@@ -53,5 +60,9 @@ fn a_frame_captured_while_the_previous_renders_is_dropped_and_counted() {
         delivered += rig.tick(k * 1_000_000, &tray, &ee).unwrap().is_some() as u64;
     }
     assert!(rig.dropped() > 0, "no frame dropped");
-    assert!(delivered + rig.dropped() <= 50 && delivered + rig.dropped() >= 48, "{delivered} delivered, {} dropped", rig.dropped());
+    assert!(
+        delivered + rig.dropped() <= 50 && delivered + rig.dropped() >= 48,
+        "{delivered} delivered, {} dropped",
+        rig.dropped()
+    );
 }
