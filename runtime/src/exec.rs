@@ -562,7 +562,12 @@ impl Unit {
         let r = self
             .start_all(if ctx.lockstep { 0 } else { wall_ns() }, ctx.origin_ns)
             .and_then(|_| if ctx.lockstep { self.run_lockstep(ctx) } else { self.run_realtime(ctx) });
-        ctx.promises.raise(self.id, u64::MAX);
+        // Only a unit that finished promises that nothing more comes: one stopped early (an
+        // error, a signal, a lost peer) must not release a lockstep peer, which would run on
+        // without it; that peer sees this process leave and ends with an error.
+        if r.is_ok() && !ctx.stop.load(Ordering::Acquire) {
+            ctx.promises.raise(self.id, u64::MAX);
+        }
         self.stop_all();
         if r.is_err() {
             ctx.stop.store(true, Ordering::Release);

@@ -175,7 +175,13 @@ pub struct Prepared {
     machine: String,
     /// Per unit: the sender thread of a realtime loop's Zenoh streams.
     senders: Vec<Option<LoopSender>>,
+    /// Stops the graph (from outside, or on a lost peer).
+    stop: Arc<AtomicBool>,
+    peer_lost: PeerLost,
 }
+
+/// A lost peer of a lockstep run: (operator, what happened).
+type PeerLost = Arc<Mutex<Option<(String, String)>>>;
 
 struct RemoteInput {
     erased: Erased,
@@ -403,6 +409,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let mut keep: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
     let mut stats = Vec::new();
     let mut senders: Vec<Option<LoopSender>> = Vec::new();
+    let stop = opts.stop.clone().unwrap_or_default();
+    let peer_lost: PeerLost = Arc::default();
     let mut session_out = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     if let Some(scfg) = &opts.session {
@@ -586,14 +594,36 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         let own = format!("{}/@pf/op/{}/", graph.name, machine.clone().unwrap_or_default());
         let all_local = machine.is_none();
         let quiet = shutting_down.clone();
+        // Operator name -> its unit, to tell a peer that finished from one that was lost.
+        let op_units: BTreeMap<String, usize> =
+            graph.operators.iter().enumerate().map(|(i, o)| (o.name.clone(), unit_of[i])).collect();
+        let (p3, stop2, lost2) = (promises.clone(), stop.clone(), peer_lost.clone());
+        let prefix = format!("{}/@pf/op/", graph.name);
+        let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
         let lost = session
             .liveliness()
             .declare_subscriber(watch.clone())
             .callback(move |s| {
-                let mine = all_local || s.key_expr().as_str().starts_with(&own);
-                if s.kind() == zenoh::sample::SampleKind::Delete && !mine && !quiet.load(Ordering::Acquire) {
-                    tracing::warn!("peer lost: operator token {} disappeared", s.key_expr());
+                let key = s.key_expr().as_str();
+                let mine = all_local || key.starts_with(&own);
+                if s.kind() != zenoh::sample::SampleKind::Delete || mine || quiet.load(Ordering::Acquire) {
+                    return;
                 }
+                let mut parts = key.strip_prefix(&prefix).unwrap_or(key).split('/');
+                let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+                let finished = op_units.get(op).is_some_and(|&u| p3.get(u) == u64::MAX);
+                if !lockstep || finished {
+                    // Realtime: the loop holds without plans and resumes when the peer returns.
+                    tracing::warn!("peer lost: operator `{op}` of machine `{m}` is gone");
+                    return;
+                }
+                let why = format!(
+                    "machine `{m}` was lost: its operator `{op}` left before finishing (the process ended or was killed, or the link was down for longer than the graph's lease, {:.1} s); a lockstep run cannot go on without it",
+                    lease as f64 * 1e-9
+                );
+                tracing::error!("{why}");
+                lost2.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert((op.to_string(), why));
+                stop2.store(true, Ordering::Release);
             })
             .wait()
             .map_err(|e| derr(&watch, e))?;
@@ -613,6 +643,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         remote_machines,
         shutting_down,
         senders,
+        stop,
+        peer_lost,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
     })
@@ -648,7 +680,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         Some(r) => Some(r.start(Box::new(|name| palmflow_messages::find_type(name).map(|t| (t.json_schema)())))?),
         None => None,
     };
-    let stop = opts.stop.clone().unwrap_or_default();
+    let stop = prep.stop.clone();
     let ctx = Arc::new(RunCtx {
         lockstep: prep.lockstep,
         promises: prep.promises.clone(),
@@ -701,6 +733,9 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 });
             }
         }
+    }
+    if let Some((operator, message)) = prep.peer_lost.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        first_err = Some(OperatorError::Tick { operator, message });
     }
     senders_stop.store(true, Ordering::Release);
     for t in sender_threads {
