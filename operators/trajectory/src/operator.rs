@@ -38,9 +38,10 @@ pub struct TrajectoryOp {
 
 /// Writes an algorithm trajectory into the message; `t_ns`: its knot times as graph times.
 fn to_message(tr: &EeTrajectory, t_ns: &[u64; EE_TRAJECTORY_MAX_KNOTS], hold: bool, msg: &mut EeTrajectoryMsg) {
-    msg.n_knots = tr.n as u32;
-    for i in 0..tr.n {
-        msg.t_ns[i] = t_ns[i];
+    let n = tr.n;
+    msg.n_knots = n as u32;
+    msg.t_ns[..n].copy_from_slice(&t_ns[..n]);
+    for i in 0..n {
         msg.p[i] = tr.p[i];
         msg.v[i] = tr.v[i];
         msg.f[i] = tr.f[i];
