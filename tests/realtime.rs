@@ -89,40 +89,50 @@ fn ip(args: &[&str]) -> bool {
     Command::new("ip").args(args).stderr(Stdio::null()).status().map(|s| s.success()).unwrap_or(false)
 }
 
+/// Two network namespaces joined by a veth pair, `robot` at 10.78.<net>.1 and `mpc` at .2;
+/// None (the test skips) where the kernel or the user may not make them.
+fn namespaces(net: u8) -> Option<Netns> {
+    let id = std::process::id() % 100_000;
+    let ns = Netns(vec![format!("pfr{net}r{id}"), format!("pfr{net}m{id}")]);
+    if !ns.0.iter().all(|n| ip(&["netns", "add", n])) {
+        println!("SKIPPED: network namespaces need root (ip netns add failed)");
+        return None;
+    }
+    let (va, vb) = (format!("pf{net}va{id}"), format!("pf{net}vb{id}"));
+    assert!(ip(&["link", "add", &va, "netns", &ns.0[0], "type", "veth", "peer", "name", &vb, "netns", &ns.0[1]]));
+    for (n, v, host) in [(&ns.0[0], &va, 1), (&ns.0[1], &vb, 2)] {
+        assert!(ip(&["-n", n, "addr", "add", &format!("10.78.{net}.{host}/24"), "dev", v]));
+        assert!(ip(&["-n", n, "link", "set", v, "up"]));
+        assert!(ip(&["-n", n, "link", "set", "lo", "up"]));
+    }
+    Some(ns)
+}
+
+/// `palmflow launch graphs/two_machines.yaml --machine <machine> --clock realtime` in a
+/// namespace, summary to `f`, then `extra` arguments.
+fn launch_in(netns: &str, machine: &str, f: &Path, extra: &[&str]) -> std::process::Child {
+    Command::new("ip")
+        .args(["netns", "exec", netns, env!("CARGO_BIN_EXE_palmflow"), "launch", "graphs/two_machines.yaml"])
+        .args(["--machine", machine, "--clock", "realtime", "--no-run-dir", "--summary-json", f.to_str().unwrap()])
+        .args(extra)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// graphs/two_machines.yaml in real time: the robot (simulator, camera pipeline, 1 kHz loop)
 /// in one namespace, C3 in the other, joined by a veth pair; plans cross the link, and the task
 /// completes by ground truth.
 #[test]
 fn the_task_completes_in_real_time_split_over_two_network_namespaces() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let id = std::process::id() % 100_000;
-    let ns = Netns(vec![format!("pfrr{id}"), format!("pfrm{id}")]);
-    if !ns.0.iter().all(|n| ip(&["netns", "add", n])) {
-        println!("SKIPPED: network namespaces need root (ip netns add failed)");
-        return;
-    }
-    let (va, vb) = (format!("pfrva{id}"), format!("pfrvb{id}"));
-    assert!(ip(&["link", "add", &va, "netns", &ns.0[0], "type", "veth", "peer", "name", &vb, "netns", &ns.0[1]]));
-    for (n, v, addr) in [(&ns.0[0], &va, "10.78.0.1/24"), (&ns.0[1], &vb, "10.78.0.2/24")] {
-        assert!(ip(&["-n", n, "addr", "add", addr, "dev", v]));
-        assert!(ip(&["-n", n, "link", "set", v, "up"]));
-        assert!(ip(&["-n", n, "link", "set", "lo", "up"]));
-    }
+    let Some(ns) = namespaces(1) else { return };
     let dir = tmp("split");
     let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
-    let launch = |netns: &str, machine: &str, endpoint: &[&str], f: &Path| {
-        Command::new("ip")
-            .args(["netns", "exec", netns, env!("CARGO_BIN_EXE_palmflow"), "launch", "graphs/two_machines.yaml"])
-            .args(["--machine", machine, "--clock", "realtime", "--no-run-dir", "--summary-json", f.to_str().unwrap()])
-            .args(endpoint)
-            .current_dir(root())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
-    let robot = launch(&ns.0[0], "robot", &["--listen", "tcp/10.78.0.1:7447"], &rf);
-    let mpc = launch(&ns.0[1], "mpc", &["--connect", "tcp/10.78.0.1:7447"], &mf);
+    let robot = launch_in(&ns.0[0], "robot", &rf, &["--listen", "tcp/10.78.1.1:7447"]);
+    let mpc = launch_in(&ns.0[1], "mpc", &mf, &["--connect", "tcp/10.78.1.1:7447"]);
     let (r, m) = (robot.wait_with_output().unwrap(), mpc.wait_with_output().unwrap());
     assert!(m.status.success(), "mpc: {}", text(&m));
     let s = summary(&rf, &r);
