@@ -566,6 +566,21 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 keep.push(Box::new(sub));
             }
         }
+        // One live producer per stream: an operator that already runs in another process of this
+        // graph (its liveliness token is up) is not started a second time.
+        let ours: std::collections::BTreeSet<&str> =
+            member_at.keys().map(|&oi| graph.operators[oi].name.as_str()).collect();
+        let prefix = format!("{}/@pf/op/", graph.name);
+        for k in transport::live_tokens(&session, &format!("{prefix}**"), Duration::from_millis(500)) {
+            let mut parts = k.strip_prefix(&prefix).unwrap_or(&k).split('/');
+            let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+            if ours.contains(op) {
+                return Err(LaunchError::Plan(format!(
+                    "operator `{op}` of graph `{}` already runs in another process (on machine `{m}`): a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine",
+                    graph.name
+                )));
+            }
+        }
         // liveliness
         for (&oi, _) in &member_at {
             let op = &graph.operators[oi];
@@ -598,6 +613,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         let op_units: BTreeMap<String, usize> =
             graph.operators.iter().enumerate().map(|(i, o)| (o.name.clone(), unit_of[i])).collect();
         let (p3, stop2, lost2) = (promises.clone(), stop.clone(), peer_lost.clone());
+        let local_ops: std::collections::BTreeSet<String> = ours.iter().map(|s| s.to_string()).collect();
         let prefix = format!("{}/@pf/op/", graph.name);
         let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
         let lost = session
@@ -606,11 +622,18 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             .callback(move |s| {
                 let key = s.key_expr().as_str();
                 let mine = all_local || key.starts_with(&own);
+                let mut parts = key.strip_prefix(&prefix).unwrap_or(key).split('/');
+                let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+                if s.kind() == zenoh::sample::SampleKind::Put && local_ops.contains(op) {
+                    // Our own tokens were declared before this subscriber: this is another process.
+                    tracing::error!(
+                        "another process (machine `{m}`) declares operator `{op}`, which runs here; it is refused at its start (one live producer per stream)"
+                    );
+                    return;
+                }
                 if s.kind() != zenoh::sample::SampleKind::Delete || mine || quiet.load(Ordering::Acquire) {
                     return;
                 }
-                let mut parts = key.strip_prefix(&prefix).unwrap_or(key).split('/');
-                let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
                 let finished = op_units.get(op).is_some_and(|&u| p3.get(u) == u64::MAX);
                 if !lockstep || finished {
                     // Realtime: the loop holds without plans and resumes when the peer returns.
