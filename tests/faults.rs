@@ -69,3 +69,44 @@ fn sigkill_of_mpc_ends_the_lockstep_robot_with_an_error() {
 fn sigterm_of_mpc_ends_the_lockstep_robot_with_an_error() {
     mpc_lost_ends_the_robot("-TERM");
 }
+
+/// A monitor that connects to the robot sees the operators of both machines (the shipped Zenoh
+/// configs: mpc listens, and the robot tells its peers where). One live producer per stream: a
+/// second mpc process started against the running split is refused at its start with an error
+/// that names the operator and the machine it runs on, and the first mpc logs the intruder; the
+/// first pair runs on.
+#[test]
+fn a_second_mpc_is_refused() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut robot = launch(&["--machine", "robot", "--listen", &endpoint]);
+    let mut mpc = launch(&["--machine", "mpc", "--connect", &endpoint]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let list =
+        Command::new(env!("CARGO_BIN_EXE_palmflow")).args(["list", "--connect", &endpoint, "--json"]).output().unwrap();
+    let listing = String::from_utf8_lossy(&list.stdout);
+    assert!(
+        listing.contains("\"c3\"") && listing.contains("\"mpc\""),
+        "a monitor on the robot sees mpc's C3: {listing}"
+    );
+    assert!(listing.contains("\"sim\"") && listing.contains("\"robot\""), "and the robot's operators: {listing}");
+    let t = Instant::now();
+    let second = launch(&["--machine", "mpc", "--connect", &endpoint]).wait_with_output().unwrap();
+    let refused_after = t.elapsed();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(!second.status.success(), "the second mpc ran: {err}");
+    assert!(
+        err.contains("operator `c3`") && err.contains("already runs in another process (on machine `mpc`)"),
+        "the refusal names the operator and machine: {err}"
+    );
+    assert!(refused_after < Duration::from_secs(10), "refused only after {refused_after:?}");
+    assert!(robot.try_wait().unwrap().is_none() && mpc.try_wait().unwrap().is_none(), "the first pair runs on");
+    let _ = robot.kill();
+    let _ = mpc.kill();
+    let _ = robot.wait();
+    let first = mpc.wait_with_output().unwrap();
+    let first_err = String::from_utf8_lossy(&first.stderr);
+    assert!(
+        first_err.contains("declares operator `c3`, which runs here"),
+        "the first mpc logs the intruder: {first_err}"
+    );
+}

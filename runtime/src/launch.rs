@@ -178,6 +178,10 @@ pub struct Prepared {
     /// Stops the graph (from outside, or on a lost peer).
     stop: Arc<AtomicBool>,
     peer_lost: PeerLost,
+    /// Operators run by this process.
+    local_ops: std::collections::BTreeSet<String>,
+    /// Set once the run has started (past the one-producer check).
+    running: Arc<AtomicBool>,
 }
 
 /// A lost peer of a lockstep run: (operator, what happened).
@@ -411,6 +415,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let mut senders: Vec<Option<LoopSender>> = Vec::new();
     let stop = opts.stop.clone().unwrap_or_default();
     let peer_lost: PeerLost = Arc::default();
+    let running_flag = Arc::new(AtomicBool::new(false));
     let mut session_out = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     if let Some(scfg) = &opts.session {
@@ -566,26 +571,14 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 keep.push(Box::new(sub));
             }
         }
-        // One live producer per stream: an operator that already runs in another process of this
-        // graph (its liveliness token is up) is not started a second time.
         let ours: std::collections::BTreeSet<&str> =
             member_at.keys().map(|&oi| graph.operators[oi].name.as_str()).collect();
-        let prefix = format!("{}/@pf/op/", graph.name);
-        for k in transport::live_tokens(&session, &format!("{prefix}**"), Duration::from_millis(500)) {
-            let mut parts = k.strip_prefix(&prefix).unwrap_or(&k).split('/');
-            let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
-            if ours.contains(op) {
-                return Err(LaunchError::Plan(format!(
-                    "operator `{op}` of graph `{}` already runs in another process (on machine `{m}`): a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine",
-                    graph.name
-                )));
-            }
-        }
         // liveliness
+        let process_id = format!("{}-{}", crate::exec::wall_ns(), session.zid());
         for (&oi, _) in &member_at {
             let op = &graph.operators[oi];
             let kind = reg.kind(&op.kind).expect("validated");
-            let key = transport::op_token(&graph.name, &op.machine, &op.name, &op.kind);
+            let key = transport::op_token(&graph.name, &op.machine, &op.name, &op.kind, &process_id);
             keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
             for p in kind.outputs {
                 let key = transport::stream_token(&graph.name, &op.name, p.name, p.ty.name);
@@ -614,24 +607,55 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             graph.operators.iter().enumerate().map(|(i, o)| (o.name.clone(), unit_of[i])).collect();
         let (p3, stop2, lost2) = (promises.clone(), stop.clone(), peer_lost.clone());
         let local_ops: std::collections::BTreeSet<String> = ours.iter().map(|s| s.to_string()).collect();
+        let me = format!("/{process_id}");
+        let started_ns = |key: &str| key.rsplit('/').next().and_then(|s| s.split('-').next()?.parse::<u64>().ok());
+        let my_start = started_ns(&me).unwrap_or(0);
+        let running = running_flag.clone();
         let prefix = format!("{}/@pf/op/", graph.name);
         let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
+        // Live tokens per operator (one per process running it), from the history on.
+        let live: Mutex<BTreeMap<String, std::collections::BTreeSet<String>>> = Mutex::default();
         let lost = session
             .liveliness()
             .declare_subscriber(watch.clone())
+            .history(true)
             .callback(move |s| {
                 let key = s.key_expr().as_str();
                 let mine = all_local || key.starts_with(&own);
                 let mut parts = key.strip_prefix(&prefix).unwrap_or(key).split('/');
                 let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
-                if s.kind() == zenoh::sample::SampleKind::Put && local_ops.contains(op) {
-                    // Our own tokens were declared before this subscriber: this is another process.
-                    tracing::error!(
-                        "another process (machine `{m}`) declares operator `{op}`, which runs here; it is refused at its start (one live producer per stream)"
-                    );
+                let others_left = {
+                    let mut live = live.lock().unwrap_or_else(|e| e.into_inner());
+                    let keys = live.entry(op.to_string()).or_default();
+                    if s.kind() == zenoh::sample::SampleKind::Put {
+                        keys.insert(key.to_string());
+                    } else {
+                        keys.remove(key);
+                    }
+                    keys.len()
+                };
+                if s.kind() == zenoh::sample::SampleKind::Put {
+                    if !local_ops.contains(op) || key.ends_with(&me) {
+                        return;
+                    }
+                    // Two processes run `op`: the one that started later yields (the check at the
+                    // start of the run catches most; this, the ones that met too late).
+                    if started_ns(key).is_some_and(|t| t < my_start) {
+                        let why = format!(
+                            "operator `{op}` of this graph already runs in another process (on machine `{m}`), started before this one: a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine"
+                        );
+                        tracing::error!("{why}");
+                        lost2.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert((op.to_string(), why));
+                        stop2.store(true, Ordering::Release);
+                    } else if running.load(Ordering::Acquire) {
+                        tracing::error!(
+                            "another process (machine `{m}`) declares operator `{op}`, which runs here; it is refused (one live producer per stream)"
+                        );
+                    }
                     return;
                 }
-                if s.kind() != zenoh::sample::SampleKind::Delete || mine || quiet.load(Ordering::Acquire) {
+                // A refused second process leaving, while the first runs on, is no loss.
+                if mine || others_left > 0 || quiet.load(Ordering::Acquire) {
                     return;
                 }
                 let finished = op_units.get(op).is_some_and(|&u| p3.get(u) == u64::MAX);
@@ -668,6 +692,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         senders,
         stop,
         peer_lost,
+        local_ops: member_at.keys().map(|&oi| graph.operators[oi].name.clone()).collect(),
+        running: running_flag,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
     })
@@ -694,7 +720,23 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 opts.ready_timeout.unwrap_or(Duration::from_secs(60)),
             )?;
         }
+        // One live producer per stream: an operator that already runs in another process of this
+        // graph (its liveliness token is up) is not started a second time. After the wait above,
+        // so the other machines are reachable.
+        let prefix = format!("{}/@pf/op/", prep.graph_name);
+        let own = format!("-{}", session.zid());
+        for k in transport::live_tokens(session, &format!("{prefix}**"), Duration::from_millis(500)) {
+            let mut parts = k.strip_prefix(&prefix).unwrap_or(&k).split('/');
+            let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+            if !k.ends_with(&own) && prep.local_ops.contains(op) {
+                return Err(LaunchError::Plan(format!(
+                    "operator `{op}` of graph `{}` already runs in another process (on machine `{m}`): a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine",
+                    prep.graph_name
+                )));
+            }
+        }
     }
+    prep.running.store(true, Ordering::Release);
     if let Some(dir) = &opts.run_dir {
         std::fs::create_dir_all(dir)
             .map_err(|e| LaunchError::Plan(format!("cannot create the run folder {}: {e}", dir.display())))?;

@@ -2,7 +2,7 @@
 //! remote input stream, liveliness tokens, and the promise channel of lockstep graphs.
 //!
 //! Keys: streams `<graph>/<operator>/<port>`; runtime-internal keys live under the verbatim chunk
-//! `@pf` (`<graph>/@pf/op/<machine>/<operator>/<kind>`, `<graph>/@pf/stream/<operator>/<port>/<type>`,
+//! `@pf` (`<graph>/@pf/op/<machine>/<operator>/<kind>/<start ns>-<zenoh id>`, `<graph>/@pf/stream/<operator>/<port>/<type>`,
 //! `<graph>/@pf/ready/<machine>`, `<graph>/@pf/g/<unit>`), so `**` subscriptions of monitors never
 //! see them.
 
@@ -292,8 +292,10 @@ impl StreamStats {
 }
 
 /// Liveliness key of an operator.
-pub fn op_token(graph: &str, machine: &str, op: &str, kind: &str) -> String {
-    format!("{graph}/@pf/op/{machine}/{op}/{kind}")
+/// `session`: the declaring process, `<start time, UNIX ns>-<Zenoh id>`, so two processes
+/// running the same operator declare different tokens and can tell which started first.
+pub fn op_token(graph: &str, machine: &str, op: &str, kind: &str, session: &str) -> String {
+    format!("{graph}/@pf/op/{machine}/{op}/{kind}/{session}")
 }
 
 /// Liveliness key of a stream (type name with `/` as `:`).
