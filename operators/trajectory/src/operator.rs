@@ -27,6 +27,42 @@ impl Params for TrajectoryParams {
     }
 }
 
+/// Ages of the plans as they reach the loop (now minus the stamp of the state they were solved
+/// from), in 0.1 ms bins up to 1 s (the last bin holds everything older). Allocated once.
+struct AgeHistogram {
+    bins: Vec<u32>,
+    n: u64,
+    max_ns: u64,
+}
+
+impl AgeHistogram {
+    const BIN_NS: u64 = 100_000;
+
+    fn new() -> Self {
+        Self { bins: vec![0; 10_000], n: 0, max_ns: 0 }
+    }
+
+    fn add(&mut self, age_ns: u64) {
+        let i = ((age_ns / Self::BIN_NS) as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.n += 1;
+        self.max_ns = self.max_ns.max(age_ns);
+    }
+
+    /// The `q` quantile, ms (upper edge of its bin, at most the largest age).
+    fn quantile_ms(&self, q: f64) -> f64 {
+        let want = ((q * self.n as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        for (i, &c) in self.bins.iter().enumerate() {
+            seen += c as u64;
+            if seen >= want {
+                return ((i as u64 + 1) * Self::BIN_NS).min(self.max_ns) as f64 * 1e-6;
+            }
+        }
+        self.max_ns as f64 * 1e-6
+    }
+}
+
 /// Ports: `plan` (C3Plan, optional) and `state` (LcsState) in; `ee_trajectory` out.
 pub struct TrajectoryOp {
     generator: TrajectoryGenerator,
@@ -34,6 +70,7 @@ pub struct TrajectoryOp {
     state: Input<LcsState>,
     out: Output<EeTrajectoryMsg>,
     seq: u64,
+    ages: AgeHistogram,
 }
 
 /// Writes an algorithm trajectory into the message; `t_ns`: its knot times as graph times.
@@ -63,6 +100,7 @@ impl Operator for TrajectoryOp {
             state: setup.input("state")?,
             out: setup.output("ee_trajectory")?,
             seq: 0,
+            ages: AgeHistogram::new(),
         })
     }
 
@@ -72,6 +110,7 @@ impl Operator for TrajectoryOp {
         let Some(state) = io.read(&self.state) else { return Ok(()) };
         let p_ee = state.x.p_ee();
         if let Some(plan) = io.read_fresh(&self.plan) {
+            self.ages.add(now_ns.saturating_sub(plan.stamp_ns));
             // C3 stamps knot 0 at `t_state + tau_bar` (its own filtered solve time, which its
             // latency compensation also uses), so the knots are already shifted: no second shift.
             let view =
@@ -96,6 +135,34 @@ impl Operator for TrajectoryOp {
         let g = &self.generator;
         let rejected: serde_json::Map<String, serde_json::Value> =
             crate::PlanError::KINDS.iter().zip(g.rejections()).map(|(k, n)| ((*k).to_string(), (*n).into())).collect();
-        Some(serde_json::json!({ "plans_accepted": g.plans_accepted(), "plans_rejected": rejected }))
+        let a = &self.ages;
+        let age = (a.n > 0).then(|| {
+            serde_json::json!({ "plans": a.n, "p50": a.quantile_ms(0.5), "p99": a.quantile_ms(0.99), "max": a.max_ns as f64 * 1e-6 })
+        });
+        Some(serde_json::json!({
+            "plans_accepted": g.plans_accepted(),
+            "plans_rejected": rejected,
+            "plan_age_ms": age,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::AgeHistogram;
+
+    /// Quantiles against a sorted list (the oracle), to the bin width.
+    #[test]
+    fn plan_age_quantiles_match_the_sorted_ages() {
+        let mut h = AgeHistogram::new();
+        let mut ages: Vec<u64> = (0..1000u64).map(|k| (k * 7919) % 25_000_000 + 1_000_000).collect();
+        ages.iter().for_each(|&a| h.add(a));
+        ages.sort();
+        for q in [0.5, 0.99] {
+            let exact = ages[((q * 1000.0) as usize).min(999) - 1] as f64 * 1e-6;
+            assert!((h.quantile_ms(q) - exact).abs() <= 0.1 + 1e-9, "q {q}: {} vs {exact}", h.quantile_ms(q));
+        }
+        h.add(5_000_000_000);
+        assert_eq!(h.max_ns, 5_000_000_000, "an age past the last bin still counts as the max");
     }
 }
