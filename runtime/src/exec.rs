@@ -76,8 +76,12 @@ impl Signal {
             t.unpark();
         }
     }
-    /// Waits until notified after `seen` (or `timeout`), then updates `seen`. Only the unit's
-    /// own thread waits (the first caller becomes the one woken).
+    /// Makes the calling thread the one `notify` wakes (a unit's own thread, once).
+    pub(crate) fn register_waiter(&self) {
+        let _ = self.waiter.get_or_init(std::thread::current);
+    }
+    /// Waits until notified after `seen` (or `timeout`), then updates `seen`. Only the thread
+    /// that registered (or, by default, the first to wait) is woken by `notify`.
     pub(crate) fn wait(&self, seen: &mut u64, timeout: Duration) {
         let me = self.waiter.get_or_init(std::thread::current);
         let deadline = Instant::now() + timeout;
@@ -152,7 +156,7 @@ impl<M: Message> TypedEdge<M> {
     }
 }
 
-/// Attempts of `try_lock` before a non-blocking push gives up (about 5-20 us in all).
+/// Attempts of `try_lock` (with a spin hint between them) before a non-blocking push gives up.
 const TRY_PUSH_SPINS: u32 = 200;
 
 impl<M: Message> Edge for TypedEdge<M> {
@@ -545,9 +549,7 @@ impl Unit {
     /// The unit's thread body. Returns the unit's report, how it ended, and its operators (for
     /// their end-of-run [`crate::Operator::report`]).
     pub(crate) fn run(mut self, ctx: &RunCtx) -> UnitEnd {
-        // This thread is the one the unit's signal wakes.
-        let mut seen = 0;
-        self.signal.wait(&mut seen, Duration::ZERO);
+        self.signal.register_waiter();
         if let Some(t) = self.timing.as_mut()
             && let Some(p) = t.rt_priority
         {
@@ -735,8 +737,8 @@ mod tests {
         let waiter = {
             let s = s.clone();
             std::thread::spawn(move || {
+                s.register_waiter();
                 let mut seen = 0;
-                s.wait(&mut seen, Duration::ZERO); // registers this thread
                 let t = Instant::now();
                 s.wait(&mut seen, Duration::from_secs(5));
                 (seen, t.elapsed())

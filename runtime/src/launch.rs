@@ -180,6 +180,10 @@ pub struct Prepared {
     peer_lost: PeerLost,
     /// Operators run by this process.
     local_ops: std::collections::BTreeSet<String>,
+    /// This process in its operator tokens (`<start ns>-<Zenoh id>`; empty without Zenoh), and
+    /// that start.
+    process_id: String,
+    process_start_ns: u64,
     /// Set once the run has started (past the one-producer check).
     running: Arc<AtomicBool>,
 }
@@ -416,6 +420,10 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let stop = opts.stop.clone().unwrap_or_default();
     let peer_lost: PeerLost = Arc::default();
     let running_flag = Arc::new(AtomicBool::new(false));
+    let local_ops: std::collections::BTreeSet<String> =
+        member_at.keys().map(|&oi| graph.operators[oi].name.clone()).collect();
+    let mut process_id = String::new();
+    let mut process_start_ns = 0;
     let mut session_out = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     if let Some(scfg) = &opts.session {
@@ -571,10 +579,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 keep.push(Box::new(sub));
             }
         }
-        let ours: std::collections::BTreeSet<&str> =
-            member_at.keys().map(|&oi| graph.operators[oi].name.as_str()).collect();
         // liveliness
-        let process_id = format!("{}-{}", crate::exec::wall_ns(), session.zid());
+        process_start_ns = crate::exec::wall_ns();
+        process_id = format!("{process_start_ns}-{}", session.zid());
         for (&oi, _) in &member_at {
             let op = &graph.operators[oi];
             let kind = reg.kind(&op.kind).expect("validated");
@@ -606,12 +613,11 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         let op_units: BTreeMap<String, usize> =
             graph.operators.iter().enumerate().map(|(i, o)| (o.name.clone(), unit_of[i])).collect();
         let (p3, stop2, lost2) = (promises.clone(), stop.clone(), peer_lost.clone());
-        let local_ops: std::collections::BTreeSet<String> = ours.iter().map(|s| s.to_string()).collect();
-        let me = format!("/{process_id}");
-        let started_ns = |key: &str| key.rsplit('/').next().and_then(|s| s.split('-').next()?.parse::<u64>().ok());
-        let my_start = started_ns(&me).unwrap_or(0);
+        let local_ops = local_ops.clone();
+        let me = process_id.clone();
+        let my_start = process_start_ns;
         let running = running_flag.clone();
-        let prefix = format!("{}/@pf/op/", graph.name);
+        let graph_name = graph.name.clone();
         let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
         // Live tokens per operator (one per process running it), from the history on.
         let live: Mutex<BTreeMap<String, std::collections::BTreeSet<String>>> = Mutex::default();
@@ -622,8 +628,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             .callback(move |s| {
                 let key = s.key_expr().as_str();
                 let mine = all_local || key.starts_with(&own);
-                let mut parts = key.strip_prefix(&prefix).unwrap_or(key).split('/');
-                let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+                let Some(token) = transport::OpToken::parse(key) else { return };
+                let (m, op) = (token.machine, token.op);
                 let others_left = {
                     let mut live = live.lock().unwrap_or_else(|e| e.into_inner());
                     let keys = live.entry(op.to_string()).or_default();
@@ -635,15 +641,13 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                     keys.len()
                 };
                 if s.kind() == zenoh::sample::SampleKind::Put {
-                    if !local_ops.contains(op) || key.ends_with(&me) {
+                    if !local_ops.contains(op) || token.process == me {
                         return;
                     }
                     // Two processes run `op`: the one that started later yields (the check at the
                     // start of the run catches most; this, the ones that met too late).
-                    if started_ns(key).is_some_and(|t| t < my_start) {
-                        let why = format!(
-                            "operator `{op}` of this graph already runs in another process (on machine `{m}`), started before this one: a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine"
-                        );
+                    if token.started_ns().is_some_and(|t| t < my_start) {
+                        let why = transport::second_producer(&graph_name, op, m);
                         tracing::error!("{why}");
                         lost2.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert((op.to_string(), why));
                         stop2.store(true, Ordering::Release);
@@ -692,7 +696,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         senders,
         stop,
         peer_lost,
-        local_ops: member_at.keys().map(|&oi| graph.operators[oi].name.clone()).collect(),
+        local_ops,
+        process_id,
+        process_start_ns,
         running: running_flag,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
@@ -723,16 +729,15 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         // One live producer per stream: an operator that already runs in another process of this
         // graph (its liveliness token is up) is not started a second time. After the wait above,
         // so the other machines are reachable.
-        let prefix = format!("{}/@pf/op/", prep.graph_name);
-        let own = format!("-{}", session.zid());
-        for k in transport::live_tokens(session, &format!("{prefix}**"), Duration::from_millis(500)) {
-            let mut parts = k.strip_prefix(&prefix).unwrap_or(&k).split('/');
-            let (m, op) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
-            if !k.ends_with(&own) && prep.local_ops.contains(op) {
-                return Err(LaunchError::Plan(format!(
-                    "operator `{op}` of graph `{}` already runs in another process (on machine `{m}`): a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine",
-                    prep.graph_name
-                )));
+        let watch = format!("{}/@pf/op/**", prep.graph_name);
+        for k in transport::live_tokens(session, &watch, Duration::from_millis(500)) {
+            // Of two processes that both see the other, the later one yields.
+            if let Some(t) = transport::OpToken::parse(&k)
+                && t.process != prep.process_id
+                && prep.local_ops.contains(t.op)
+                && t.started_ns().is_some_and(|s| s < prep.process_start_ns)
+            {
+                return Err(LaunchError::Plan(transport::second_producer(&prep.graph_name, t.op, t.machine)));
             }
         }
     }

@@ -28,9 +28,8 @@ pub fn list(session: &Session, graph: Option<&str>) -> Listing {
     let g = graph.unwrap_or("*");
     let mut operators = Vec::new();
     for k in live_tokens(session, &format!("{g}/@pf/op/**"), Duration::from_secs(1)) {
-        let parts: Vec<&str> = k.split('/').collect();
-        if parts.len() == 7 {
-            operators.push((parts[0].into(), parts[3].into(), parts[4].into(), parts[5].into()));
+        if let Some(t) = crate::transport::OpToken::parse(&k) {
+            operators.push((t.graph.into(), t.machine.into(), t.op.into(), t.kind.into()));
         }
     }
     let mut streams = Vec::new();

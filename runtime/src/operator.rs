@@ -428,6 +428,12 @@ impl Io {
         self.now_ns
     }
 
+    /// Graph time at which this process's run started, ns (lockstep 0; realtime the wall clock
+    /// at launch).
+    pub fn origin_ns(&self) -> u64 {
+        self.origin_ns
+    }
+
     /// Seconds from the start of this process's run to the graph time `ns` (negative before
     /// it). Use this, not `ns as f64 * 1e-9`, for arithmetic in seconds: realtime graph times are
     /// UNIX nanoseconds (~1.8e18), whose seconds as f64 resolve only 0.24 us, so two stamps 100 ns

@@ -150,10 +150,12 @@ struct Mailbox {
 }
 
 /// The sending side of a loop's streams: a thread that makes the Zenoh puts, so the loop thread
-/// never waits on the network (a link cut, a slow reader) and never allocates for a put. Each
-/// stream keeps only its newest unsent sample; older ones are dropped and counted.
+/// never waits on the network (a link cut, a slow reader). Each stream keeps only its newest
+/// unsent sample; older ones are dropped and counted. A stream's three buffers (the loop's, the
+/// mailbox's, the sender's) are swapped, never shared with another stream, so once they have
+/// grown to its sample size the hand-off copies without allocating.
 pub(crate) struct LoopSender {
-    streams: Vec<(Arc<Mailbox>, ZenohSink)>,
+    streams: Vec<(Arc<Mailbox>, ZenohSink, Vec<u8>)>,
     signal: Arc<crate::exec::Signal>,
 }
 
@@ -182,7 +184,7 @@ impl LoopSender {
             always: sink.always,
             spare: Vec::with_capacity(256),
         };
-        self.streams.push((mailbox, sink));
+        self.streams.push((mailbox, sink, Vec::with_capacity(256)));
         h
     }
 
@@ -201,21 +203,20 @@ impl LoopSender {
                 let _ = crate::rt::set_current_thread_fifo(p);
             }
             let mut streams = self.streams;
-            let mut buf = Vec::with_capacity(256);
             let mut seen = 0;
             loop {
                 let stopping = stop.load(Ordering::Acquire);
-                for (mb, sink) in streams.iter_mut() {
+                for (mb, sink, buf) in streams.iter_mut() {
                     let full = {
                         let mut slot = mb.slot.lock().unwrap_or_else(|e| e.into_inner());
                         let full = std::mem::replace(&mut slot.1, false);
                         if full {
-                            std::mem::swap(&mut slot.0, &mut buf);
+                            std::mem::swap(&mut slot.0, buf);
                         }
                         full
                     };
                     if full {
-                        sink.send(&buf);
+                        sink.send(buf);
                     }
                 }
                 if stopping {
@@ -296,6 +297,39 @@ impl StreamStats {
 /// running the same operator declare different tokens and can tell which started first.
 pub fn op_token(graph: &str, machine: &str, op: &str, kind: &str, session: &str) -> String {
     format!("{graph}/@pf/op/{machine}/{op}/{kind}/{session}")
+}
+
+/// The parts of an operator's liveliness key ([`op_token`]).
+pub struct OpToken<'a> {
+    pub graph: &'a str,
+    pub machine: &'a str,
+    pub op: &'a str,
+    pub kind: &'a str,
+    /// `<start time, UNIX ns>-<Zenoh id>` of the declaring process.
+    pub process: &'a str,
+}
+
+impl<'a> OpToken<'a> {
+    /// Splits `<graph>/@pf/op/<machine>/<operator>/<kind>/<process>`; None for other keys.
+    pub fn parse(key: &'a str) -> Option<OpToken<'a>> {
+        let parts: Vec<&str> = key.split('/').collect();
+        match parts[..] {
+            [graph, "@pf", "op", machine, op, kind, process] => Some(OpToken { graph, machine, op, kind, process }),
+            _ => None,
+        }
+    }
+
+    /// When the declaring process started, UNIX ns.
+    pub fn started_ns(&self) -> Option<u64> {
+        self.process.split('-').next()?.parse().ok()
+    }
+}
+
+/// Why a process does not run operator `op`: it already runs in another one.
+pub(crate) fn second_producer(graph: &str, op: &str, machine: &str) -> String {
+    format!(
+        "operator `{op}` of graph `{graph}` already runs in another process (on machine `{machine}`), started before this one: a second one would feed the same consumers with a second stream of samples. Stop that process first, or run this one with another --machine"
+    )
 }
 
 /// Liveliness key of a stream (type name with `/` as `:`).

@@ -291,7 +291,8 @@ impl Operator for SimOp {
         if let Some(cmd) = io.read(&self.torque) {
             self.tau = cmd.tau;
         }
-        if self.started {
+        let first = !self.started;
+        if !first {
             self.sim.step(&self.tau);
         }
         self.started = true;
@@ -299,7 +300,7 @@ impl Operator for SimOp {
         let seq = self.seq;
         // Before the first step the arm is held by `self.tau` (its gravity torque): that is what
         // the joints measure, and where franka_io's torque-rate limit starts from.
-        let tau_m = if seq == 1 { self.tau } else { self.sim.tau_measured() };
+        let tau_m = if first { self.tau } else { self.sim.tau_measured() };
         let (q, v) = (self.sim.q(), self.sim.v());
         let js = io.write(&self.joint_state);
         js.stamp_ns = now_ns;

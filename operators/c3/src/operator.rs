@@ -42,10 +42,6 @@ pub struct C3OpParams {
     /// collision cylinder, as the paper) or `urdf` (the URDF `<inertial>` as written). Default
     /// `uniform_cylinder`.
     pub tray_inertia: TrayInertia,
-    /// Replanning rate, Hz: a state is solved only once `1 / rate_hz` has passed since the last
-    /// solve (the authors' `publish_frequency`). 0: every state that arrives after the previous
-    /// solve ended. Default 0.
-    pub rate_hz: f64,
     /// EE speed of the free motion planned for a releasing target (the task's release after the
     /// place, `Target::release`), m/s. Default 0.1.
     pub release_speed_mps: f64,
@@ -60,7 +56,6 @@ impl Default for C3OpParams {
             object_scene: "models/scenes/tray_supports.yaml".into(),
             tray_inertia: TrayInertia::UniformCylinder,
             release_speed_mps: 0.1,
-            rate_hz: 0.0,
         }
     }
 }
@@ -69,7 +64,6 @@ impl Params for C3OpParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
         check.in_range("release_speed_mps", self.release_speed_mps, 1e-3, 1.0);
-        check.in_range("rate_hz", self.rate_hz, 0.0, 10_000.0);
     }
 }
 
@@ -86,8 +80,6 @@ pub struct C3Op {
     last_solve_s: f64,
     seq: u64,
     failures: u64,
-    /// Graph time before which no new solve starts (`rate_hz`).
-    next_solve_ns: u64,
 }
 
 impl Operator for C3Op {
@@ -121,24 +113,12 @@ impl Operator for C3Op {
             diagnostics: setup.output("diagnostics")?,
             seq: 0,
             failures: 0,
-            next_solve_ns: 0,
         })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let (Some(state), Some(target)) = (io.read(&self.state), io.read(&self.target)) else { return Ok(()) };
         let (x, x_des, t_state_ns, release) = (state.x, target.x_des, state.stamp_ns, target.release);
-        if self.params.rate_hz > 0.0 {
-            let now = io.now_ns();
-            if now < self.next_solve_ns {
-                return Ok(());
-            }
-            // The next solve is due one period after this one was (not after now), so a late
-            // state does not slow the rate; after a long gap the schedule restarts from now.
-            let period = (1e9 / self.params.rate_hz).round() as u64;
-            let due = if self.next_solve_ns == 0 { now } else { self.next_solve_ns };
-            self.next_solve_ns = if now - due > period { now + period } else { due + period };
-        }
         let solve_time_s = match self.params.solve_time {
             SolveTime::Modelled => self.params.latency_ms * 1e-3,
             SolveTime::Measured => self.last_solve_s,

@@ -64,9 +64,6 @@ pub struct ReportOp {
     state_in: Input<LcsState>,
     log: RunLog,
     failed: bool,
-    /// Graph time at the start, ns: every stamp is taken relative to it, so a realtime run (whose
-    /// graph time is the wall clock) reports run time, not the epoch (lockstep: 0).
-    t0_ns: u64,
 }
 
 impl ReportOp {
@@ -98,17 +95,13 @@ impl Operator for ReportOp {
             state_in: setup.input("state")?,
             log: RunLog::new(&params),
             failed: false,
-            t0_ns: 0,
         })
     }
 
-    fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        self.t0_ns = io.now_ns();
-        Ok(())
-    }
-
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        let t0 = self.t0_ns;
+        // Every stamp from the run's start: a realtime run (whose graph time is the wall clock)
+        // reports run time, not the epoch (lockstep: the start is 0).
+        let t0 = io.origin_ns();
         let since = |ns: u64| ns.saturating_sub(t0);
         if let Some(d) = io.read_fresh(&self.c3_in) {
             self.log.on_c3(&C3Diagnostics { stamp_ns: since(d.stamp_ns), ..d.clone() });

@@ -34,7 +34,7 @@ type Done = (CapturedFrame, Result<MonoImage, (CameraError, MonoImage)>);
 
 enum Renderer {
     /// Rendered in the caller's thread (lockstep).
-    Inline { camera: Box<Camera>, image: MonoImage, ready: Option<CapturedFrame> },
+    Inline { camera: Box<Camera>, image: MonoImage },
     /// Rendered on a worker thread (realtime), into one of two buffers: one at the worker or in
     /// `pool`, the other in `pool` or shown for one tick in `ready`.
     Worker {
@@ -85,7 +85,7 @@ impl CameraRig {
                 .map_err(|e| thread_error(e.to_string()))?;
             Renderer::Worker { jobs, done, pool, in_flight: false, ready: None }
         } else {
-            Renderer::Inline { camera: Box::new(camera), image, ready: None }
+            Renderer::Inline { camera: Box::new(camera), image }
         };
         Ok(CameraRig { clock, renderer, dropped: 0 })
     }
@@ -106,13 +106,10 @@ impl CameraRig {
     ) -> Result<Option<Frame<'_>>, CameraError> {
         let due = self.clock.poll(now_ns);
         match &mut self.renderer {
-            Renderer::Inline { camera, image, ready } => {
-                *ready = None;
-                if let Some(frame) = due {
-                    render_scene(camera, x_w_tray, x_w_ee, frame.index, image)?;
-                    *ready = Some(frame);
-                }
-                Ok(ready.map(|f| Frame { index: f.index, capture_ns: f.capture_ns, image }))
+            Renderer::Inline { camera, image } => {
+                let Some(f) = due else { return Ok(None) };
+                render_scene(camera, x_w_tray, x_w_ee, f.index, image)?;
+                Ok(Some(Frame { index: f.index, capture_ns: f.capture_ns, image }))
             }
             Renderer::Worker { jobs, done, pool, in_flight, ready } => {
                 if let Some((_, image)) = ready.take() {
