@@ -58,6 +58,9 @@ operators:
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     kind: trajectory
+    # Plans are checked at the door: every knot's EE inside C3's workspace limits
+    # (params/c3_tray_tuned.yaml) plus 5 cm, the authors' abort box, and forces within 50 N.
+    params: { ee_box: { min: [0.30, -0.15, 0.30], max: [0.65, 0.15, 0.75] } }
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:

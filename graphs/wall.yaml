@@ -40,6 +40,9 @@ operators:
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     kind: trajectory
+    # Plans are checked at the door: every knot's EE inside C3's workspace limits
+    # (params/c3_wall.yaml) plus 5 cm, the authors' abort box, and forces within 50 N.
+    params: { ee_box: { min: [0.40, -0.25, 0.35], max: [0.75, 0.25, 0.55] } }
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:

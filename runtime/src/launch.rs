@@ -72,6 +72,9 @@ pub struct StreamReport {
     pub gaps: u64,
     /// Out-of-order samples.
     pub reordered: u64,
+    /// Samples dropped because they came from another process than the one that runs the
+    /// stream's producer (a second or rogue publisher).
+    pub foreign: u64,
 }
 
 impl LaunchOptions {
@@ -186,12 +189,16 @@ pub struct Prepared {
     process_start_ns: u64,
     /// Set once the run has started (past the one-producer check).
     running: Arc<AtomicBool>,
+    /// The live producer of each operator (samples and promises are taken from it only).
+    producers: Arc<transport::Producers>,
 }
 
 /// A lost peer of a lockstep run: (operator, what happened).
 type PeerLost = Arc<Mutex<Option<(String, String)>>>;
 
 struct RemoteInput {
+    /// The operator that produces the stream.
+    producer: String,
     erased: Erased,
     targets: Vec<(Arc<dyn crate::exec::Edge>, Arc<Signal>)>,
 }
@@ -295,7 +302,11 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let key = format!("{}/{}/{}", graph.name, graph.operators[producer_op].name, port);
             remote_inputs
                 .entry(key)
-                .or_insert_with(|| RemoteInput { erased, targets: Vec::new() })
+                .or_insert_with(|| RemoteInput {
+                    producer: graph.operators[producer_op].name.clone(),
+                    erased,
+                    targets: Vec::new(),
+                })
                 .targets
                 .push((edge, sig));
         }
@@ -426,8 +437,12 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let mut process_start_ns = 0;
     let mut session_out = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
+    let producers = Arc::new(transport::Producers::new(graph.operators.iter().map(|o| o.name.as_str())));
     if let Some(scfg) = &opts.session {
         let session = transport::open_session(scfg)?;
+        process_start_ns = crate::exec::wall_ns();
+        process_id = format!("{process_start_ns}-{}", session.zid());
+        let source = transport::source_id(&process_id);
         let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
         // consumers of each stream, for QoS and "always send"
         let consumer_ops = |p: usize, port: &str| -> Vec<usize> {
@@ -485,7 +500,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 let congestion =
                     if queued_remote && (lockstep || !in_loop) { CongestionControl::Block } else { data_cc };
                 let qos = StreamQos { priority: unit_priority[gu], congestion };
-                let sink = ZenohSink::new(&session, &out.stream.clone(), qos, always)?;
+                let sink = ZenohSink::new(&session, &out.stream.clone(), qos, always, source)?;
                 out.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
                     Some(sender) => Box::new(sender.add(sink)),
                     None => Box::new(sink),
@@ -501,6 +516,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                     &key,
                     StreamQos { priority: prio, congestion: CongestionControl::Drop },
                     false,
+                    source,
                 )?;
                 t.port.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
                     Some(sender) => Box::new(sender.add(sink)),
@@ -516,9 +532,15 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let erased = ri.erased;
             let targets = ri.targets;
             let k2 = key.clone();
+            let (producer, prods) = (ri.producer, producers.clone());
             let sub = session
                 .declare_subscriber(key.clone())
                 .callback(move |sample| {
+                    let src = transport::sample_source(&sample);
+                    if !prods.takes(&producer, src) {
+                        st.foreign(&k2, &producer, src);
+                        return;
+                    }
                     let bytes = sample.payload().to_bytes();
                     let mut v = scratch.lock().unwrap_or_else(|e| e.into_inner());
                     match (erased.decode)(&bytes, &mut **v) {
@@ -552,7 +574,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 promises.set_remote_publisher(
                     u.id,
                     Box::new(move |g: u64| {
-                        let _ = publisher.put(g.to_le_bytes().to_vec()).wait();
+                        let _ =
+                            publisher.put(g.to_le_bytes().to_vec()).attachment(source.to_le_bytes().to_vec()).wait();
                     }),
                 );
             }
@@ -566,12 +589,26 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 subscribed[d] = true;
                 let key = transport::promise_key(&graph.name, &plans[d].name);
                 let p2 = promises.clone();
+                // Only the process that runs the unit's operators may promise for it (its first
+                // member stands for all: a unit runs in one process).
+                let op = graph.operators[plans[d].members[0]].name.clone();
+                let (prods, st, k2) = (producers.clone(), Arc::new(StreamStats::default()), key.clone());
+                stats.push((key.clone(), st.clone()));
                 let sub = session
                     .declare_subscriber(key.clone())
                     .callback(move |sample| {
+                        let src = transport::sample_source(&sample);
+                        if prods.of(&op) == 0 || !prods.takes(&op, src) {
+                            st.foreign(&k2, &op, src);
+                            return;
+                        }
                         let b = sample.payload().to_bytes();
-                        if let Ok(arr) = <[u8; 8]>::try_from(&b[..]) {
-                            p2.raise(d, u64::from_le_bytes(arr));
+                        match <[u8; 8]>::try_from(&b[..]) {
+                            Ok(arr) => {
+                                st.received.fetch_add(1, Ordering::Relaxed);
+                                p2.raise(d, u64::from_le_bytes(arr));
+                            }
+                            Err(_) => st.malformed(&k2, &format!("a promise is 8 bytes, found {}", b.len())),
                         }
                     })
                     .wait()
@@ -580,8 +617,6 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             }
         }
         // liveliness
-        process_start_ns = crate::exec::wall_ns();
-        process_id = format!("{process_start_ns}-{}", session.zid());
         for (&oi, _) in &member_at {
             let op = &graph.operators[oi];
             let kind = reg.kind(&op.kind).expect("validated");
@@ -619,8 +654,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         let running = running_flag.clone();
         let graph_name = graph.name.clone();
         let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
-        // Live tokens per operator (one per process running it), from the history on.
-        let live: Mutex<BTreeMap<String, std::collections::BTreeSet<String>>> = Mutex::default();
+        let prods = producers.clone();
         let lost = session
             .liveliness()
             .declare_subscriber(watch.clone())
@@ -630,16 +664,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 let mine = all_local || key.starts_with(&own);
                 let Some(token) = transport::OpToken::parse(key) else { return };
                 let (m, op) = (token.machine, token.op);
-                let others_left = {
-                    let mut live = live.lock().unwrap_or_else(|e| e.into_inner());
-                    let keys = live.entry(op.to_string()).or_default();
-                    if s.kind() == zenoh::sample::SampleKind::Put {
-                        keys.insert(key.to_string());
-                    } else {
-                        keys.remove(key);
-                    }
-                    keys.len()
-                };
+                let others_left = prods.token(&token, key, s.kind() == zenoh::sample::SampleKind::Put);
                 if s.kind() == zenoh::sample::SampleKind::Put {
                     if !local_ops.contains(op) || token.process == me {
                         return;
@@ -702,6 +727,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         running: running_flag,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
+        producers,
     })
 }
 
@@ -730,7 +756,9 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         // graph (its liveliness token is up) is not started a second time. After the wait above,
         // so the other machines are reachable.
         let watch = format!("{}/@pf/op/**", prep.graph_name);
-        for k in transport::live_tokens(session, &watch, Duration::from_millis(500)) {
+        let tokens = transport::live_tokens(session, &watch, Duration::from_millis(500));
+        prep.producers.seed(&tokens);
+        for k in tokens {
             // Of two processes that both see the other, the later one yields.
             if let Some(t) = transport::OpToken::parse(&k)
                 && t.process != prep.process_id
@@ -742,6 +770,12 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         }
     }
     prep.running.store(true, Ordering::Release);
+    tracing::info!(
+        "running graph `{}` (machine `{}`, {} clock)",
+        prep.graph_name,
+        prep.machine,
+        if prep.lockstep { "lockstep" } else { "realtime" }
+    );
     if let Some(dir) = &opts.run_dir {
         std::fs::create_dir_all(dir)
             .map_err(|e| LaunchError::Plan(format!("cannot create the run folder {}: {e}", dir.display())))?;
@@ -825,6 +859,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
             malformed: s.malformed.load(Ordering::Relaxed),
             gaps: s.gaps.load(Ordering::Relaxed),
             reordered: s.reordered.load(Ordering::Relaxed),
+            foreign: s.foreign.load(Ordering::Relaxed),
         })
         .collect();
     drop(std::mem::take(&mut prep.keep));

@@ -101,14 +101,23 @@ pub struct StreamQos {
 
 /// Publisher of one stream: encodes only when someone listens (matching status) unless a remote
 /// operator consumes it.
+/// Every sample carries its process's [`source_id`] as its attachment, so a receiver takes a
+/// stream only from the process that runs its producer ([`Producers`]).
 pub(crate) struct ZenohSink {
     publisher: zenoh::pubsub::Publisher<'static>,
     matching: Arc<AtomicBool>,
     always: bool,
+    source: u64,
 }
 
 impl ZenohSink {
-    pub(crate) fn new(session: &Session, key: &str, qos: StreamQos, always: bool) -> Result<ZenohSink, TransportError> {
+    pub(crate) fn new(
+        session: &Session,
+        key: &str,
+        qos: StreamQos,
+        always: bool,
+        source: u64,
+    ) -> Result<ZenohSink, TransportError> {
         let derr = |e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
         let publisher = session
             .declare_publisher(key.to_owned())
@@ -126,7 +135,7 @@ impl ZenohSink {
             .background()
             .wait()
             .map_err(derr)?;
-        Ok(ZenohSink { publisher, matching, always })
+        Ok(ZenohSink { publisher, matching, always, source })
     }
 }
 
@@ -135,7 +144,7 @@ impl RemoteSink for ZenohSink {
         self.always || self.matching.load(Ordering::Acquire)
     }
     fn send(&mut self, bytes: &[u8]) {
-        if let Err(e) = self.publisher.put(bytes.to_vec()).wait() {
+        if let Err(e) = self.publisher.put(bytes.to_vec()).attachment(self.source.to_le_bytes().to_vec()).wait() {
             tracing::warn!("put on {} failed: {e}", self.publisher.key_expr());
         }
     }
@@ -263,6 +272,8 @@ pub struct StreamStats {
     pub gaps: AtomicU64,
     /// Samples that arrived with a sequence number not above the previous one.
     pub reordered: AtomicU64,
+    /// Samples dropped because another process than the stream's live producer sent them.
+    pub foreign: AtomicU64,
     pub(crate) last_seq: Mutex<Option<u64>>,
     pub(crate) last_log: Mutex<Option<Instant>>,
 }
@@ -289,6 +300,102 @@ impl StreamStats {
             *last = Some(Instant::now());
             tracing::warn!("stream {key}: dropped malformed sample ({n} so far): {err}");
         }
+    }
+}
+
+impl StreamStats {
+    /// Counts a sample from a process that does not run the stream's producer `op`, and logs at
+    /// most once per second.
+    pub(crate) fn foreign(&self, key: &str, op: &str, source: Option<u64>) {
+        let n = self.foreign.fetch_add(1, Ordering::Relaxed) + 1;
+        let mut last = self.last_log.lock().unwrap_or_else(|e| e.into_inner());
+        if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            *last = Some(Instant::now());
+            let from =
+                source.map_or_else(|| "a publisher that is no palmflow process".into(), |s| format!("source {s:016x}"));
+            tracing::warn!(
+                "stream {key}: dropped a sample from {from}, which does not run operator `{op}` ({n} so far); only the process that runs `{op}` feeds this stream. Stop the other publisher"
+            );
+        }
+    }
+}
+
+/// A process's source id: 64 bits of its process id (`<start ns>-<zenoh id>`, FNV-1a), never 0.
+pub fn source_id(process: &str) -> u64 {
+    let h = process.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    h.max(1)
+}
+
+/// The source id in a sample's attachment (None: no attachment of 8 bytes).
+pub(crate) fn sample_source(sample: &zenoh::sample::Sample) -> Option<u64> {
+    let a = sample.attachment()?.to_bytes();
+    <[u8; 8]>::try_from(&a[..]).ok().map(u64::from_le_bytes)
+}
+
+/// The live producer of every operator, from the operators' liveliness tokens: of the processes
+/// whose token for an operator is up, the one that started first (the others yield, see
+/// [`second_producer`]). A receiver takes an operator's samples only from that process; while no
+/// process runs the operator (the producer is down, or a hand-started publisher feeds the
+/// stream during bring-up), it takes them from anyone and the consumer's own checks apply.
+pub(crate) struct Producers {
+    live: Mutex<std::collections::BTreeMap<String, std::collections::BTreeSet<String>>>,
+    source: std::collections::BTreeMap<String, AtomicU64>,
+}
+
+impl Producers {
+    /// A table for the graph's operators.
+    pub(crate) fn new<'a>(ops: impl IntoIterator<Item = &'a str>) -> Producers {
+        Producers {
+            live: Mutex::default(),
+            source: ops.into_iter().map(|o| (o.to_string(), AtomicU64::new(0))).collect(),
+        }
+    }
+
+    /// A token appeared (`up`) or left; returns how many processes now run its operator.
+    pub(crate) fn token(&self, token: &OpToken<'_>, key: &str, up: bool) -> usize {
+        let mut live = self.live.lock().unwrap_or_else(|e| e.into_inner());
+        let keys = live.entry(token.op.to_string()).or_default();
+        if up {
+            keys.insert(key.to_string());
+        } else {
+            keys.remove(key);
+        }
+        let first = keys
+            .iter()
+            .filter_map(|k| OpToken::parse(k))
+            .min_by_key(|t| (t.started_ns().unwrap_or(u64::MAX), t.process.to_string()))
+            .map_or(0, |t| source_id(t.process));
+        if let Some(s) = self.source.get(token.op)
+            && s.swap(first, Ordering::AcqRel) != first
+        {
+            tracing::debug!("operator `{}`: producer now {first:016x}", token.op);
+        }
+        keys.len()
+    }
+
+    /// Tokens found by a query: taken for the operators no token event has named yet.
+    pub(crate) fn seed(&self, keys: &[String]) {
+        let known: std::collections::BTreeSet<String> =
+            self.live.lock().unwrap_or_else(|e| e.into_inner()).keys().cloned().collect();
+        for k in keys {
+            if let Some(t) = OpToken::parse(k)
+                && !known.contains(t.op)
+            {
+                self.token(&t, k, true);
+            }
+        }
+    }
+
+    /// The source id of the process that runs `op` (0: none runs it).
+    pub(crate) fn of(&self, op: &str) -> u64 {
+        self.source.get(op).map_or(0, |s| s.load(Ordering::Acquire))
+    }
+
+    /// Whether a sample of `op` from `source` is taken: from its producer, or from anyone while
+    /// no process runs `op`.
+    pub(crate) fn takes(&self, op: &str, source: Option<u64>) -> bool {
+        let want = self.of(op);
+        want == 0 || source == Some(want)
     }
 }
 

@@ -63,6 +63,41 @@ impl AgeHistogram {
     }
 }
 
+/// The spans in which the trajectory held because its plan had expired (run seconds): the first
+/// [`Holds::KEPT`] spans, and how many there were. Allocated once.
+struct Holds {
+    spans: Vec<[f64; 2]>,
+    count: u64,
+    open_since: Option<f64>,
+    last_s: f64,
+}
+
+impl Holds {
+    const KEPT: usize = 32;
+
+    fn new() -> Self {
+        Self { spans: Vec::with_capacity(Self::KEPT), count: 0, open_since: None, last_s: 0.0 }
+    }
+
+    /// The mode at `t_s`.
+    fn at(&mut self, t_s: f64, expired: bool) {
+        self.last_s = t_s;
+        match (self.open_since, expired) {
+            (None, true) => {
+                self.open_since = Some(t_s);
+                self.count += 1;
+            }
+            (Some(t0), false) => {
+                self.open_since = None;
+                if self.spans.len() < Self::KEPT {
+                    self.spans.push([t0, t_s]);
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Ports: `plan` (C3Plan, optional) and `state` (LcsState) in; `ee_trajectory` out.
 pub struct TrajectoryOp {
     generator: TrajectoryGenerator,
@@ -71,6 +106,7 @@ pub struct TrajectoryOp {
     out: Output<EeTrajectoryMsg>,
     seq: u64,
     ages: AgeHistogram,
+    holds: Holds,
 }
 
 /// Writes an algorithm trajectory into the message; `t_ns`: its knot times as graph times.
@@ -101,6 +137,7 @@ impl Operator for TrajectoryOp {
             out: setup.output("ee_trajectory")?,
             seq: 0,
             ages: AgeHistogram::new(),
+            holds: Holds::new(),
         })
     }
 
@@ -120,6 +157,7 @@ impl Operator for TrajectoryOp {
         }
         let tr = *self.generator.update(now, p_ee);
         let hold = self.generator.mode() != TrajectoryMode::Tracking;
+        self.holds.at(now, self.generator.mode() == TrajectoryMode::Expired);
         self.seq += 1;
         let mut t_ns = [0; EE_TRAJECTORY_MAX_KNOTS];
         t_ns.iter_mut().zip(&tr.t_s[..tr.n]).for_each(|(ns, &s)| *ns = io.ns_at(s));
@@ -139,10 +177,20 @@ impl Operator for TrajectoryOp {
         let age = (a.n > 0).then(|| {
             serde_json::json!({ "plans": a.n, "p50": a.quantile_ms(0.5), "p99": a.quantile_ms(0.99), "max": a.max_ns as f64 * 1e-6 })
         });
+        // Spans of holds on an expired plan, run seconds; a hold still on at the end ends there.
+        let h = &self.holds;
+        let mut spans: Vec<[f64; 2]> = h.spans.clone();
+        if let Some(t0) = h.open_since
+            && spans.len() < Holds::KEPT
+        {
+            spans.push([t0, h.last_s]);
+        }
         Some(serde_json::json!({
             "plans_accepted": g.plans_accepted(),
             "plans_rejected": rejected,
             "plan_age_ms": age,
+            "expired_holds": h.count,
+            "expired_hold_spans_s": spans,
         }))
     }
 }

@@ -1,0 +1,206 @@
+//! Faults in real time, between real processes (graphs/two_machines.yaml, `--clock realtime`):
+//! plans from a rogue publisher, MPC killed and restarted, link cuts, network delay, a slow
+//! subscriber. Each test asserts the outcome (ground truth where the task should complete), the
+//! 1 kHz loop's deadline and longest cycle, and the counters in the robot's summary. Tests that
+//! cut a kernel link run in network namespaces (root; they say SKIPPED otherwise); the others
+//! run on loopback. One run at a time: the loop runs against the wall clock.
+
+mod support;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use support::rogue::{Rogue, plan, wall_ns, wire};
+use support::{
+    GRAPH, Watched, check_loop, check_success, free_port, holds, launch_split, namespaces, stream, summary_of, tmp,
+};
+use zenoh::Wait;
+
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+const START: &str = "running graph";
+/// The trajectory's `max_plan_age_s` in the shipped graphs.
+const MAX_PLAN_AGE_S: f64 = 0.3;
+
+fn plan_key() -> String {
+    format!("{GRAPH}/c3/plan")
+}
+
+/// A robot with no MPC, and a rogue peer that stands in for the mpc machine (it declares the
+/// machine ready but runs no operator): no process runs C3, so its plans are taken, and every
+/// one is checked at the trajectory's door. Plans stamped 1 s ahead, with a NaN, with a force of
+/// 1e6 N, or with the EE 1.3 m out: each rejected and counted by reason, none reaches the OSC.
+#[test]
+fn plans_from_a_rogue_publisher_are_rejected_at_the_door() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tmp("rogue-door");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let rf = dir.join("robot.json");
+    let robot = Watched::new(launch_split(None, "robot", &rf, &["--listen", &endpoint, "--duration", "4s"]));
+    let rogue = Rogue::connect(&endpoint, GRAPH);
+    let _ready = rogue.session.liveliness().declare_token(format!("{GRAPH}/@pf/ready/mpc")).wait().unwrap();
+    let x = rogue.wait_state(Duration::from_secs(60)).expect("the robot's state");
+    const K: u64 = 5;
+    let mut seq = 0;
+    for _ in 0..K {
+        let bad: [fn(&mut palmflow_messages::C3Plan); 4] = [
+            |p| {
+                p.t0_ns += 1_000_000_000;
+                p.stamp_ns = p.t0_ns;
+            },
+            |p| p.x[2][0] = f64::NAN,
+            |p| p.u[1][2] = -1e6,
+            |p| p.x[3][0] = 1.3,
+        ];
+        for f in bad {
+            seq += 1;
+            let mut p = plan(x, wall_ns(), seq);
+            f(&mut p);
+            rogue.put(&plan_key(), wire(&p), None);
+            std::thread::sleep(Duration::from_millis(30));
+        }
+    }
+    let (status, log) = robot.finish(Duration::from_secs(60));
+    let s = summary_of(&rf, &log);
+    let t = &s["operators"]["trajectory"];
+    println!("robot, rogue plans at the door: {t}; loop {}", support::control(&s));
+    // A run cut short by --duration ends normally; the verdict is in the report.
+    assert!(status.success(), "{log}");
+    assert_eq!(s["operators"]["report"]["success"], false, "no plan, no task");
+    let r = &t["plans_rejected"];
+    for reason in ["from_the_future", "not_finite", "force_limit", "outside_ee_box"] {
+        assert_eq!(r[reason], K, "{K} plans rejected as {reason}: {t}");
+    }
+    assert_eq!(t["plans_accepted"], 0, "no rogue plan reached the OSC: {t}");
+    let st = stream(&s, "c3/plan");
+    assert_eq!((st["received"].as_u64(), st["foreign"].as_u64()), (Some(4 * K), Some(0)), "{st}");
+    check_loop(&s, 0.005, 5.0);
+}
+
+/// A rogue peer beside the real MPC: its plans (fresh, inside every bound, so the door would take
+/// them) come from a process that does not run C3, with no attachment or a made-up source id,
+/// and are dropped as foreign; the task completes by ground truth.
+#[test]
+fn a_rogue_publisher_beside_the_mpc_is_refused() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tmp("rogue-beside");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
+    let robot = Watched::new(launch_split(None, "robot", &rf, &["--listen", &endpoint]));
+    let mpc = Watched::new(launch_split(None, "mpc", &mf, &["--connect", &endpoint]));
+    let rogue = Arc::new(Rogue::connect(&endpoint, GRAPH));
+    let x = rogue.wait_state(Duration::from_secs(60)).expect("the robot's state");
+    let stop = Arc::new(AtomicBool::new(false));
+    let spam = |attachment: Option<[u8; 8]>, seq0: u64| {
+        let (r, stop) = (rogue.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let mut n = 0;
+            while !stop.load(Ordering::Acquire) {
+                n += 1;
+                r.put(&plan_key(), wire(&plan(x, wall_ns(), seq0 + n)), attachment);
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            n
+        })
+    };
+    let spammers = [spam(None, 0), spam(Some(*b"notmpc!!"), 1 << 40)];
+    let (status, log) = robot.finish(Duration::from_secs(90));
+    stop.store(true, Ordering::Release);
+    let sent: u64 = spammers.into_iter().map(|h| h.join().unwrap()).sum();
+    let _ = mpc.finish(Duration::from_secs(30));
+    let s = summary_of(&rf, &log);
+    let st = stream(&s, "c3/plan");
+    println!("robot beside a rogue ({sent} plans sent): plan stream {st}; {}", s["operators"]["trajectory"]);
+    check_success(status.success(), &log, &s, 0.005);
+    let foreign = st["foreign"].as_u64().unwrap();
+    assert!(foreign > sent / 2, "the rogue's plans were dropped as foreign: {foreign} of {sent}: {st}");
+    assert!(log.contains("which does not run operator `c3`"), "the drop is logged: {log}");
+    check_loop(&s, 0.005, 5.0);
+}
+
+/// MPC killed (SIGKILL) early in the run and started again after the lease: the loop holds
+/// within the plan-age limit of the last plan, resumes when the new MPC's plans come, and the
+/// task completes by ground truth.
+#[test]
+fn mpc_killed_and_restarted_in_real_time() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(ns) = namespaces(2) else { return };
+    let dir = tmp("kill");
+    let (rf, mf, mf2) = (dir.join("robot.json"), dir.join("mpc.json"), dir.join("mpc2.json"));
+    let connect = ["--connect", "tcp/10.78.2.1:7447"];
+    let mut robot = Watched::new(launch_split(Some(&ns.0[0]), "robot", &rf, &["--listen", "tcp/10.78.2.1:7447"]));
+    let mpc = Watched::new(launch_split(Some(&ns.0[1]), "mpc", &mf, &connect));
+    let t0 = robot.wait_for(START, Duration::from_secs(90));
+    std::thread::sleep(Duration::from_millis(400));
+    mpc.signal("-KILL");
+    let killed_s = t0.elapsed().as_secs_f64();
+    let _ = mpc.finish(Duration::from_secs(5));
+    // After the lease (2 s), so the dead process's token is gone and the new one may start.
+    std::thread::sleep(Duration::from_millis(2600));
+    let mut mpc2 = Watched::new(launch_split(Some(&ns.0[1]), "mpc", &mf2, &connect));
+    let restarted_s = (mpc2.wait_for(START, Duration::from_secs(60)) - t0).as_secs_f64();
+    let (status, log) = robot.finish(Duration::from_secs(90));
+    let _ = mpc2.finish(Duration::from_secs(30));
+    let s = summary_of(&rf, &log);
+    let h = holds(&s);
+    println!(
+        "mpc killed at {killed_s:.2} s, restarted at {restarted_s:.2} s; holds {h:?}; {}",
+        s["operators"]["trajectory"]
+    );
+    let hold = h.iter().find(|[a, _]| *a > killed_s - 0.05).unwrap_or_else(|| panic!("no hold after the kill: {h:?}"));
+    assert!(hold[0] < killed_s + MAX_PLAN_AGE_S + 0.2, "held {:.2} s after the kill", hold[0] - killed_s);
+    assert!(hold[1] > restarted_s, "the hold lasted until the new MPC ran: {hold:?}");
+    assert!(hold[1] < restarted_s + 2.0, "resumed {:.2} s after the restart", hold[1] - restarted_s);
+    println!(
+        "detect (hold) {:.3} s after the kill, resume {:.3} s after the restart",
+        hold[0] - killed_s,
+        hold[1] - restarted_s
+    );
+    check_success(status.success(), &log, &s, 0.005);
+}
+
+/// The link between robot and mpc cut (veth down) early in the run for `cut`, then restored: the
+/// loop holds, keeps its deadline, resumes, and the task completes.
+fn link_cut(net: u8, cut: Duration) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(ns) = namespaces(net) else { return };
+    let dir = tmp(&format!("cut{net}"));
+    let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
+    let addr = format!("tcp/10.78.{net}.1:7447");
+    let mut robot = Watched::new(launch_split(Some(&ns.0[0]), "robot", &rf, &["--listen", &addr]));
+    let mpc = Watched::new(launch_split(Some(&ns.0[1]), "mpc", &mf, &["--connect", &addr]));
+    let t0 = robot.wait_for(START, Duration::from_secs(90));
+    std::thread::sleep(Duration::from_millis(400));
+    ns.link(false);
+    let cut_s = t0.elapsed().as_secs_f64();
+    std::thread::sleep(cut);
+    ns.link(true);
+    let back_s = t0.elapsed().as_secs_f64();
+    let (status, log) = robot.finish(Duration::from_secs(90));
+    let (_, mlog) = mpc.finish(Duration::from_secs(30));
+    let s = summary_of(&rf, &log);
+    let h = holds(&s);
+    println!(
+        "link cut {cut_s:.2}-{back_s:.2} s: holds {h:?}; {}; mpc: {}",
+        s["operators"]["trajectory"],
+        mlog.lines().count()
+    );
+    let hold = h.iter().find(|[a, _]| *a > cut_s - 0.05).unwrap_or_else(|| panic!("no hold after the cut: {h:?}"));
+    assert!(hold[0] < cut_s + MAX_PLAN_AGE_S + 0.2, "held {:.2} s after the cut", hold[0] - cut_s);
+    assert!(hold[1] > back_s - 0.05, "no plan came while the link was down: {hold:?}");
+    println!("hold {:.3} s after the cut, resume {:.3} s after the link came back", hold[0] - cut_s, hold[1] - back_s);
+    assert!(hold[1] < back_s + 6.0, "resumed {:.2} s after the link came back", hold[1] - back_s);
+    check_success(status.success(), &log, &s, 0.005);
+    check_loop(&s, 0.005, 5.0);
+}
+
+#[test]
+fn a_half_second_link_cut_holds_and_resumes() {
+    link_cut(3, Duration::from_millis(500));
+}
+
+#[test]
+fn a_five_second_link_cut_holds_and_resumes() {
+    link_cut(4, Duration::from_secs(5));
+}
