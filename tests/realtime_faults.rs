@@ -204,3 +204,126 @@ fn a_half_second_link_cut_holds_and_resumes() {
 fn a_five_second_link_cut_holds_and_resumes() {
     link_cut(4, Duration::from_secs(5));
 }
+
+/// The split on loopback with mpc reaching the robot through a delay proxy (`delay` each way,
+/// so a plan comes back about 2 x delay after the state it was solved from), with `extra`
+/// arguments for the robot. mpc does not listen, so the robot cannot reach it around the proxy.
+fn delayed_run(name: &str, delay: Duration, extra: &[&str]) -> (std::process::ExitStatus, String, serde_json::Value) {
+    let dir = tmp(name);
+    let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
+    let port = free_port();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let robot = Watched::new(launch_split(None, "robot", &rf, &[&["--listen", &listen], extra].concat()));
+    let proxy = support::proxy::DelayProxy::start(([127, 0, 0, 1], port).into(), delay);
+    let via = format!("tcp/127.0.0.1:{}", proxy.port);
+    let mpc = Watched::new(launch_split(None, "mpc", &mf, &["--connect", &via, "--zenoh-cfg", "listen/endpoints:[]"]));
+    let (status, log) = robot.finish(Duration::from_secs(120));
+    // The robot's end ends mpc's run too, whatever the outcome.
+    let (mpc_status, mlog) = mpc.finish(Duration::from_secs(30));
+    assert!(mpc_status.success() && mlog.contains("ended the run"), "mpc: {mlog}");
+    let s = summary_of(&rf, &log);
+    (status, log, s)
+}
+
+fn plan_age_p50_ms(s: &serde_json::Value) -> f64 {
+    s["operators"]["trajectory"]["plan_age_ms"]["p50"].as_f64().unwrap()
+}
+
+/// 20 ms and 100 ms each way: the plan age at the loop shows the round trip (about 40 and 200
+/// ms, below the 0.3 s limit) and the loop keeps its deadline. (C3 compensates its own solve time,
+/// not the network's delay; the outcome is printed, not asserted.) With the limit at 0.15 s and
+/// 100 ms each way every plan is too old: rejected, counted, and the arm holds.
+#[test]
+fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (status, log, s) = delayed_run("delay20", Duration::from_millis(20), &[]);
+    let age = plan_age_p50_ms(&s);
+    let r = &s["operators"]["report"];
+    println!("20 ms each way: plan age {}; success {}; {r}", s["operators"]["trajectory"]["plan_age_ms"], r["success"]);
+    assert!((40.0..80.0).contains(&age), "plan age p50 {age} ms with a 40 ms round trip");
+    assert!(status.success() || log.contains("the task failed"), "{log}");
+    check_loop(&s, 0.005, 5.0);
+
+    let (_, _, s) = delayed_run("delay100", Duration::from_millis(100), &[]);
+    let age = plan_age_p50_ms(&s);
+    let r = &s["operators"]["report"];
+    println!(
+        "100 ms each way: plan age {}; success {}; {r}",
+        s["operators"]["trajectory"]["plan_age_ms"], r["success"]
+    );
+    assert!((200.0..260.0).contains(&age), "plan age p50 {age} ms with a 200 ms round trip");
+    check_loop(&s, 0.005, 5.0);
+
+    let (_, log, s) = delayed_run(
+        "delay100-limit",
+        Duration::from_millis(100),
+        &["--set", "trajectory.max_plan_age_s=0.15", "--duration", "4s"],
+    );
+    let t = &s["operators"]["trajectory"];
+    println!("100 ms each way, plans older than 0.15 s refused: {t}");
+    assert_eq!(t["plans_accepted"], 0, "{t}: {log}");
+    assert!(t["plans_rejected"]["too_old"].as_u64().unwrap() > 50, "{t}");
+    assert_eq!(s["operators"]["report"]["success"], false);
+    check_loop(&s, 0.005, 5.0);
+}
+
+/// A subscriber that takes 50 ms per sample of `state/lcs_state` (a Zenoh callback that
+/// sleeps), with `palmflow echo`, `hz`, `record` and `list` attached to the robot: the loop keeps
+/// its deadline and the task completes.
+#[test]
+fn a_slow_subscriber_and_monitors_do_not_stall_the_loop() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tmp("slow");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
+    let mut robot = Watched::new(launch_split(None, "robot", &rf, &["--listen", &endpoint]));
+    let mpc = Watched::new(launch_split(None, "mpc", &mf, &["--connect", &endpoint]));
+    let slow = Rogue::connect(&endpoint, GRAPH);
+    let seen = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let s2 = seen.clone();
+    let _sub = slow
+        .session
+        .declare_subscriber(format!("{GRAPH}/state/lcs_state"))
+        .callback(move |_| {
+            s2.fetch_add(1, Ordering::Relaxed);
+            std::thread::sleep(Duration::from_millis(50));
+        })
+        .wait()
+        .unwrap();
+    let _ = robot.wait_for(START, Duration::from_secs(90));
+    let key = format!("{GRAPH}/state/lcs_state");
+    let rec = dir.join("monitor.mcap");
+    let bin = env!("CARGO_BIN_EXE_palmflow");
+    let quiet = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .args(args)
+            .args(["--connect", &endpoint])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let mut monitors = vec![
+        quiet(&["echo", &key, "--duration", "4s"]),
+        quiet(&["hz", &key, "--duration", "4s"]),
+        quiet(&["record", "-o", rec.to_str().unwrap(), "--duration", "4s"]),
+    ];
+    let list = std::process::Command::new(bin).args(["list", "--connect", &endpoint, "--json"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&list.stdout).contains("\"c3\""), "list sees the graph");
+    let (status, log) = robot.finish(Duration::from_secs(120));
+    let _ = mpc.finish(Duration::from_secs(30));
+    for m in &mut monitors {
+        let _ = m.wait();
+    }
+    let s = summary_of(&rf, &log);
+    println!(
+        "slow subscriber took {} samples; loop {}; recording {} bytes",
+        seen.load(Ordering::Relaxed),
+        support::control(&s),
+        std::fs::metadata(&rec).map(|m| m.len()).unwrap_or(0)
+    );
+    assert!(seen.load(Ordering::Relaxed) > 10, "the slow subscriber got samples");
+    assert!(std::fs::metadata(&rec).map(|m| m.len()).unwrap_or(0) > 10_000, "the recording has the streams");
+    check_success(status.success(), &log, &s, 0.005);
+    check_loop(&s, 0.005, 5.0);
+}

@@ -110,6 +110,10 @@ pub(crate) trait Edge: Send + Sync {
     /// Moves samples visible at `t_vis` into `slot` (the latest one, or the next one for queued
     /// inputs). True if `slot` changed.
     fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool;
+    /// As `pull` if the queue's lock is free within a few microseconds; None (nothing moved, the
+    /// samples stay for the next read) if the producer holds it longer: a realtime loop does not
+    /// wait on a thread of lower priority that was preempted while holding it.
+    fn try_pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> Option<bool>;
     /// Visible time of the oldest pending sample.
     fn earliest(&self) -> Option<u64>;
     /// Samples dropped because the queue was full.
@@ -184,6 +188,33 @@ impl<M: Message> Edge for TypedEdge<M> {
 
     fn pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool {
         let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        Self::pull_locked(&mut q, t_vis, queued, slot)
+    }
+
+    fn try_pull(&self, t_vis: u64, queued: bool, slot: &mut InSlot) -> Option<bool> {
+        for _ in 0..TRY_PUSH_SPINS {
+            match self.q.try_lock() {
+                Ok(mut q) => return Some(Self::pull_locked(&mut q, t_vis, queued, slot)),
+                Err(TryLockError::Poisoned(e)) => {
+                    return Some(Self::pull_locked(&mut e.into_inner(), t_vis, queued, slot));
+                }
+                Err(TryLockError::WouldBlock) => std::hint::spin_loop(),
+            }
+        }
+        None
+    }
+
+    fn earliest(&self) -> Option<u64> {
+        self.q.lock().unwrap_or_else(|e| e.into_inner()).items.front().map(|(_, m)| m.stamp_ns)
+    }
+
+    fn overflowed(&self) -> u64 {
+        self.q.lock().unwrap_or_else(|e| e.into_inner()).overflow
+    }
+}
+
+impl<M: Message> TypedEdge<M> {
+    fn pull_locked(q: &mut EdgeQ<M>, t_vis: u64, queued: bool, slot: &mut InSlot) -> bool {
         let mut changed = false;
         while q.items.front().is_some_and(|(_, m)| m.stamp_ns <= t_vis) {
             let Some((mut v, meta)) = q.items.pop_front() else { break };
@@ -197,14 +228,6 @@ impl<M: Message> Edge for TypedEdge<M> {
             }
         }
         changed
-    }
-
-    fn earliest(&self) -> Option<u64> {
-        self.q.lock().unwrap_or_else(|e| e.into_inner()).items.front().map(|(_, m)| m.stamp_ns)
-    }
-
-    fn overflowed(&self) -> u64 {
-        self.q.lock().unwrap_or_else(|e| e.into_inner()).overflow
     }
 }
 
@@ -332,6 +355,8 @@ pub(crate) struct Member {
     pub(crate) in_edges: Vec<Option<(Arc<dyn Edge>, InputMode)>>,
     pub(crate) outs: Vec<OutPort>,
     pub(crate) finished: bool,
+    /// Reads of a realtime loop that found the input's queue locked (retried next cycle).
+    pub(crate) busy_reads: u64,
 }
 
 impl Member {
@@ -364,6 +389,7 @@ impl Member {
             in_edges: vec![None; inputs.len()],
             outs: outputs.iter().map(|p| OutPort::new(format!("{graph}/{name}/{}", p.name), p.erased)).collect(),
             finished: false,
+            busy_reads: 0,
         }
     }
 }
@@ -451,6 +477,8 @@ impl Unit {
                 }
             }
         }
+        // A realtime loop reads its inputs without waiting on their producers' threads.
+        let nonblocking = realtime && self.timing.is_some();
         for m in &mut self.members {
             if m.finished {
                 continue;
@@ -465,7 +493,16 @@ impl Unit {
                     (false, _) => Some(t),
                 };
                 if let Some(tv) = t_vis {
-                    if edge.pull(tv, *mode == InputMode::Queued, slot) {
+                    let queued = *mode == InputMode::Queued;
+                    let changed = if nonblocking {
+                        edge.try_pull(tv, queued, slot).unwrap_or_else(|| {
+                            m.busy_reads += 1;
+                            false
+                        })
+                    } else {
+                        edge.pull(tv, queued, slot)
+                    };
+                    if changed {
                         slot.fresh = true;
                         slot.has = true;
                     }
@@ -593,6 +630,7 @@ impl Unit {
                 .map(|o| (o.stream.clone(), o.busy_dropped + o.remote.as_ref().map_or(0, |r| r.dropped())))
                 .filter(|(_, n)| *n > 0)
                 .collect(),
+            busy_reads: self.members.iter().map(|m| m.busy_reads).sum(),
         };
         let ops = self.members.into_iter().map(|m| (m.io.operator, m.op)).collect();
         UnitEnd { report, result: r, ops }

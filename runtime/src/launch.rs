@@ -125,6 +125,14 @@ pub struct UnitSummary {
     /// with drops.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub busy_dropped: BTreeMap<String, u64>,
+    /// Input reads of a realtime loop that found the queue locked by its producer (the loop
+    /// went on with the previous sample and took the new one next cycle).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub busy_reads: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 struct UnitPlan {
@@ -191,6 +199,8 @@ pub struct Prepared {
     running: Arc<AtomicBool>,
     /// The live producer of each operator (samples and promises are taken from it only).
     producers: Arc<transport::Producers>,
+    /// Where the process of the clock source says the run is over (with its source id).
+    end_publisher: Option<(zenoh::pubsub::Publisher<'static>, u64)>,
 }
 
 /// A lost peer of a lockstep run: (operator, what happened).
@@ -436,6 +446,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     let mut process_id = String::new();
     let mut process_start_ns = 0;
     let mut session_out = None;
+    let mut end_publisher = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     let producers = Arc::new(transport::Producers::new(graph.operators.iter().map(|o| o.name.as_str())));
     if let Some(scfg) = &opts.session {
@@ -704,6 +715,42 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             .wait()
             .map_err(|e| derr(&watch, e))?;
         keep.push(Box::new(lost));
+        // The run ends where its clock runs: the process of the clock source tells the others
+        // when its run is over (they stop; a realtime peer would otherwise wait for it forever,
+        // and its promise of the end does not come when it ended with an error).
+        let end_key = transport::end_key(&graph.name);
+        match clock_op {
+            Some(c) if member_at.contains_key(&c) => {
+                if remote_units_exist {
+                    let publisher = session
+                        .declare_publisher(end_key.clone())
+                        .congestion_control(CongestionControl::Block)
+                        .express(true)
+                        .wait()
+                        .map_err(|e| derr(&end_key, e))?;
+                    end_publisher = Some((publisher, source));
+                }
+            }
+            Some(c) => {
+                let (clock, machine) = (graph.operators[c].name.clone(), graph.operators[c].machine.clone());
+                let (prods, stop3) = (producers.clone(), stop.clone());
+                let sub = session
+                    .declare_subscriber(end_key.clone())
+                    .callback(move |sample| {
+                        if prods.of(&clock) == 0 || !prods.takes(&clock, transport::sample_source(&sample)) {
+                            return;
+                        }
+                        let why = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
+                        let how = if why.is_empty() { "normally".to_string() } else { format!("with an error: {why}") };
+                        tracing::info!("machine `{machine}` (the clock, `{clock}`) ended the run {how}; stopping");
+                        stop3.store(true, Ordering::Release);
+                    })
+                    .wait()
+                    .map_err(|e| derr(&end_key, e))?;
+                keep.push(Box::new(sub));
+            }
+            None => {}
+        }
         session_out = Some(session);
     } else if !remote_inputs.is_empty() {
         return Err(LaunchError::Plan("operators of other machines feed this one, but Zenoh is disabled".into()));
@@ -728,6 +775,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
         producers,
+        end_publisher,
     })
 }
 
@@ -840,6 +888,10 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
     }
     if let Some((operator, message)) = prep.peer_lost.lock().unwrap_or_else(|e| e.into_inner()).take() {
         first_err = Some(OperatorError::Tick { operator, message });
+    }
+    if let Some((publisher, source)) = &prep.end_publisher {
+        let why = first_err.as_ref().map(|e| e.to_string()).unwrap_or_default();
+        let _ = publisher.put(why.into_bytes()).attachment(source.to_le_bytes().to_vec()).wait();
     }
     senders_stop.store(true, Ordering::Release);
     for t in sender_threads {

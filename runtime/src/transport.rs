@@ -3,7 +3,7 @@
 //!
 //! Keys: streams `<graph>/<operator>/<port>`; runtime-internal keys live under the verbatim chunk
 //! `@pf` (`<graph>/@pf/op/<machine>/<operator>/<kind>/<start ns>-<zenoh id>`, `<graph>/@pf/stream/<operator>/<port>/<type>`,
-//! `<graph>/@pf/ready/<machine>`, `<graph>/@pf/g/<unit>`), so `**` subscriptions of monitors never
+//! `<graph>/@pf/ready/<machine>`, `<graph>/@pf/g/<unit>`, `<graph>/@pf/end`), so `**` subscriptions of monitors never
 //! see them.
 
 use std::path::PathBuf;
@@ -447,6 +447,12 @@ pub fn stream_token(graph: &str, op: &str, port: &str, ty: &str) -> String {
 /// Liveliness key of a ready machine.
 pub fn ready_token(graph: &str, machine: &str) -> String {
     format!("{graph}/@pf/ready/{machine}")
+}
+
+/// Key on which the process of the clock source says that the run is over (empty payload: it
+/// ended normally; else its error).
+pub fn end_key(graph: &str) -> String {
+    format!("{graph}/@pf/end")
 }
 
 /// Key of a unit's promise.

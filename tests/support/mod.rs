@@ -3,6 +3,7 @@
 
 #![allow(dead_code)] // each test binary uses its share
 
+pub mod proxy;
 pub mod rogue;
 
 use std::path::{Path, PathBuf};
@@ -73,9 +74,10 @@ pub fn check_success(ok: bool, log: &str, s: &serde_json::Value, max_miss_share:
     assert!(ok, "the run failed: {log}");
     assert_eq!(r["success"], true, "success by ground truth: {r}");
     assert_eq!(r["ground_truth"]["place"]["completed"], true, "{r}");
-    // Run time, not the epoch: about the wall time the run took.
+    // Run time, not the epoch: within the process's wall time (which also holds the wait for
+    // the other machines); the cycle count below ties it to the wall clock.
     let (t, wall) = (r["sim_time_s"].as_f64().unwrap(), r["wall_time_s"].as_f64().unwrap());
-    assert!(t > 3.0 && t < 30.0 && t <= wall + 0.05 && t > 0.8 * wall - 0.5, "run time {t} s in {wall} s wall: {r}");
+    assert!(t > 3.0 && t < 30.0 && t <= wall + 0.05, "run time {t} s in {wall} s wall: {r}");
     for d in r["reached_s"].as_array().unwrap().iter().filter_map(|v| v.as_f64()) {
         assert!(d <= t, "a target declared at {d} s, after the run's {t} s");
     }
