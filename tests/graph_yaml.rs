@@ -1,8 +1,12 @@
 //! The main graph, launched as a user would: `palmflow check graph.yaml`, determinism of
 //! lockstep runs of the real control stack, and `palmflow model eval` against Pinocchio values.
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -120,11 +124,12 @@ fn two_machine_split_gives_the_one_machine_run() {
     };
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let robot_rec = dir.join("robot.mcap");
+    let robot_sum = dir.join("robot.json");
     let g = "graphs/two_machines.yaml";
     let bin = env!("CARGO_BIN_EXE_palmflow");
     let robot = Command::new(bin)
         .args(["launch", g, "--machine", "robot", "--duration", "500ms", "--no-run-dir", "--listen", &endpoint])
-        .args(["--record", robot_rec.to_str().unwrap()])
+        .args(["--record", robot_rec.to_str().unwrap(), "--summary-json", robot_sum.to_str().unwrap()])
         .current_dir(root())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -137,9 +142,34 @@ fn two_machine_split_gives_the_one_machine_run() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // A rogue peer (no palmflow process) promises that C3 is done, over and over, from the
+    // start: if the robot took it, its barrier would open and it would run on without waiting
+    // for plans, and the streams would differ from the one-process run.
+    let rogue = support::rogue::Rogue::connect(&endpoint, "tray-retrieval");
+    let stop = Arc::new(AtomicBool::new(false));
+    let spam = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut n = 0u64;
+            while !stop.load(Ordering::Acquire) {
+                let attachment = (n % 2 == 1).then_some(*b"notmpc!!");
+                rogue.put("tray-retrieval/@pf/g/c3", u64::MAX.to_le_bytes().to_vec(), attachment);
+                n += 1;
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            n
+        })
+    };
     let (r, m) = (robot.wait_with_output().unwrap(), mpc.wait_with_output().unwrap());
+    stop.store(true, Ordering::Release);
+    let sent = spam.join().unwrap();
     assert!(r.status.success(), "robot: {}", text(&r));
     assert!(m.status.success(), "mpc: {}", text(&m));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&robot_sum).unwrap()).unwrap();
+    let promises = support::stream(&s, "@pf/g/c3");
+    println!("rogue promises sent {sent}; the robot's promise channel from c3: {promises}");
+    assert!(promises["foreign"].as_u64().unwrap() > 0, "the rogue's promises were refused: {promises}");
+    assert!(promises["received"].as_u64().unwrap() > 0, "mpc's promises were taken: {promises}");
 
     let split = recording(&robot_rec);
     let single: Vec<_> = recording(&one).into_iter().filter(|m| split.iter().any(|s| s.0 == m.0)).collect();
