@@ -20,6 +20,12 @@ use zenoh::Wait;
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 const START: &str = "running graph";
+/// Longest loop cycle a test accepts, ms. On this VM (a Firecracker guest with 2 vCPUs, no
+/// real-time kernel) single cycles of 2-7 ms come about once per 10^4 cycles even with the loop at
+/// SCHED_FIFO and the memory locked; they coincide with hypervisor steal time (the guest's
+/// /proc/stat counts 10-20 ms stolen in a 13 s run). A loop that waited on the network or on a
+/// reader would take 50 ms (the slow subscriber) to seconds (a link cut).
+const MAX_CYCLE_MS: f64 = 10.0;
 /// The trajectory's `max_plan_age_s` in the shipped graphs.
 const MAX_PLAN_AGE_S: f64 = 0.3;
 
@@ -75,7 +81,7 @@ fn plans_from_a_rogue_publisher_are_rejected_at_the_door() {
     assert_eq!(t["plans_accepted"], 0, "no rogue plan reached the OSC: {t}");
     let st = stream(&s, "c3/plan");
     assert_eq!((st["received"].as_u64(), st["foreign"].as_u64()), (Some(4 * K), Some(0)), "{st}");
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
 
 /// A rogue peer beside the real MPC: its plans (fresh, inside every bound, so the door would take
@@ -116,7 +122,7 @@ fn a_rogue_publisher_beside_the_mpc_is_refused() {
     let foreign = st["foreign"].as_u64().unwrap();
     assert!(foreign > sent / 2, "the rogue's plans were dropped as foreign: {foreign} of {sent}: {st}");
     assert!(log.contains("which does not run operator `c3`"), "the drop is logged: {log}");
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
 
 /// MPC killed (SIGKILL) early in the run and started again after the lease: the loop holds
@@ -192,7 +198,7 @@ fn link_cut(net: u8, cut: Duration) {
     println!("hold {:.3} s after the cut, resume {:.3} s after the link came back", hold[0] - cut_s, hold[1] - back_s);
     assert!(hold[1] < back_s + 6.0, "resumed {:.2} s after the link came back", hold[1] - back_s);
     check_success(status.success(), &log, &s, 0.005);
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
 
 #[test]
@@ -242,7 +248,7 @@ fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
     println!("20 ms each way: plan age {}; success {}; {r}", s["operators"]["trajectory"]["plan_age_ms"], r["success"]);
     assert!((40.0..80.0).contains(&age), "plan age p50 {age} ms with a 40 ms round trip");
     assert!(status.success() || log.contains("the task failed"), "{log}");
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 
     let (_, _, s) = delayed_run("delay100", Duration::from_millis(100), &[]);
     let age = plan_age_p50_ms(&s);
@@ -252,7 +258,7 @@ fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
         s["operators"]["trajectory"]["plan_age_ms"], r["success"]
     );
     assert!((200.0..260.0).contains(&age), "plan age p50 {age} ms with a 200 ms round trip");
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 
     let (_, log, s) = delayed_run(
         "delay100-limit",
@@ -264,7 +270,7 @@ fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
     assert_eq!(t["plans_accepted"], 0, "{t}: {log}");
     assert!(t["plans_rejected"]["too_old"].as_u64().unwrap() > 50, "{t}");
     assert_eq!(s["operators"]["report"]["success"], false);
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
 
 /// A subscriber that takes 50 ms per sample of `state/lcs_state` (a Zenoh callback that
@@ -325,5 +331,5 @@ fn a_slow_subscriber_and_monitors_do_not_stall_the_loop() {
     assert!(seen.load(Ordering::Relaxed) > 10, "the slow subscriber got samples");
     assert!(std::fs::metadata(&rec).map(|m| m.len()).unwrap_or(0) > 10_000, "the recording has the streams");
     check_success(status.success(), &log, &s, 0.005);
-    check_loop(&s, 0.005, 5.0);
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }

@@ -432,6 +432,8 @@ pub(crate) struct LoopTiming {
     pub(crate) diag: LoopDiagnostics,
     pub(crate) port: OutPort,
     pub(crate) last_publish: Instant,
+    /// Graph time of the longest cycle, ns.
+    pub(crate) max_at_ns: u64,
 }
 
 /// A unit of work: one loop group or one operator, run by one thread.
@@ -525,7 +527,10 @@ impl Unit {
             d.stamp_ns = t;
             d.cycles += 1;
             d.last_cycle_ns = dt;
-            d.max_cycle_ns = d.max_cycle_ns.max(dt);
+            if dt > d.max_cycle_ns {
+                d.max_cycle_ns = dt;
+                timing.max_at_ns = t;
+            }
             if timing.deadline_ns > 0 && dt > timing.deadline_ns {
                 d.deadline_misses += 1;
             }
@@ -590,6 +595,9 @@ impl Unit {
         if let Some(t) = self.timing.as_mut()
             && let Some(p) = t.rt_priority
         {
+            if !ctx.lockstep {
+                crate::rt::prefault_stack(256 * 1024);
+            }
             match crate::rt::set_current_thread_fifo(p) {
                 Ok(()) => t.rt_applied = Some(p),
                 Err(e) => tracing::warn!(
@@ -622,6 +630,7 @@ impl Unit {
             cycles: diag.map(|d| d.cycles),
             deadline_misses: diag.map(|d| d.deadline_misses),
             max_cycle_ns: diag.map(|d| d.max_cycle_ns),
+            max_cycle_at_s: self.timing.as_ref().map(|t| t.max_at_ns.saturating_sub(ctx.origin_ns) as f64 * 1e-9),
             rt_priority: self.timing.as_ref().and_then(|t| t.rt_applied),
             busy_dropped: self
                 .members

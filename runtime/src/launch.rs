@@ -118,6 +118,8 @@ pub struct UnitSummary {
     pub deadline_misses: Option<u64>,
     /// Longest loop cycle, ns.
     pub max_cycle_ns: Option<u64>,
+    /// When the longest cycle began, s since the run's start.
+    pub max_cycle_at_s: Option<f64>,
     /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
     pub rt_priority: Option<u8>,
     /// Per output stream: samples this loop did not hand to a consumer in another thread (or
@@ -368,6 +370,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                 diag: LoopDiagnostics { deadline_ns: lp.deadline_ns.unwrap_or(0), ..Default::default() },
                 port,
                 last_publish: Instant::now(),
+                max_at_ns: 0,
             });
         } else {
             let oi = plan.members[0];
@@ -816,6 +819,14 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
                 return Err(LaunchError::Plan(transport::second_producer(&prep.graph_name, t.op, t.machine)));
             }
         }
+    }
+    if !prep.lockstep
+        && prep.units.iter().any(|u| u.timing.as_ref().is_some_and(|t| t.rt_priority.is_some()))
+        && let Err(e) = crate::rt::lock_memory()
+    {
+        tracing::warn!(
+            "cannot lock the process's memory ({e}): a real-time loop may stall on page faults. Allow it with CAP_IPC_LOCK or `ulimit -l unlimited` (a `memlock` line in /etc/security/limits.conf)"
+        );
     }
     prep.running.store(true, Ordering::Release);
     tracing::info!(

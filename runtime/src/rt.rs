@@ -11,6 +11,37 @@ pub fn set_current_thread_fifo(priority: u8) -> std::io::Result<()> {
     if rc == 0 { Ok(()) } else { Err(std::io::Error::from_raw_os_error(rc)) }
 }
 
+/// Locks the process's memory, present and future (`mlockall(MCL_CURRENT | MCL_FUTURE)`), so
+/// a real-time loop never takes a page fault: a fault needs the address space's lock, which
+/// another thread that maps or unmaps memory (a large allocation) may hold for milliseconds.
+#[cfg(target_os = "linux")]
+pub fn lock_memory() -> std::io::Result<()> {
+    // SAFETY: mlockall takes flags only and touches no memory of ours.
+    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if rc == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+}
+
+/// Not supported off Linux.
+#[cfg(not(target_os = "linux"))]
+pub fn lock_memory() -> std::io::Result<()> {
+    Err(std::io::Error::new(std::io::ErrorKind::Unsupported, "mlockall is used on Linux only"))
+}
+
+/// Touches `bytes` of the calling thread's stack, so its pages are present before a real-time
+/// loop needs them.
+pub fn prefault_stack(bytes: usize) {
+    const CHUNK: usize = 16 * 1024;
+    fn touch(left: usize) {
+        let mut page = [0u8; CHUNK];
+        std::hint::black_box(&mut page);
+        if left > CHUNK {
+            touch(left - CHUNK);
+        }
+        std::hint::black_box(&page);
+    }
+    touch(bytes);
+}
+
 /// Not supported off Linux.
 #[cfg(not(target_os = "linux"))]
 pub fn set_current_thread_fifo(_priority: u8) -> std::io::Result<()> {
