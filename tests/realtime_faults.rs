@@ -27,7 +27,7 @@ const START: &str = "running graph";
 /// reader would take 50 ms (the slow subscriber) to seconds (a link cut).
 const MAX_CYCLE_MS: f64 = 10.0;
 /// The trajectory's `max_plan_age_s` in the shipped graphs.
-const MAX_PLAN_AGE_S: f64 = 0.3;
+const MAX_PLAN_AGE_S: f64 = 0.15;
 
 fn plan_key() -> String {
     format!("{GRAPH}/c3/plan")
@@ -235,38 +235,27 @@ fn plan_age_p50_ms(s: &serde_json::Value) -> f64 {
     s["operators"]["trajectory"]["plan_age_ms"]["p50"].as_f64().unwrap()
 }
 
-/// 20 ms and 100 ms each way: the plan age at the loop shows the round trip (about 40 and 200
-/// ms, below the 0.3 s limit) and the loop keeps its deadline. (C3 compensates its own solve time,
-/// not the network's delay; the outcome is printed, not asserted.) With the limit at 0.15 s and
-/// 100 ms each way every plan is too old: rejected, counted, and the arm holds.
+/// 20 ms each way: the plan age at the loop shows the round trip (about 43 ms) and the plans
+/// are followed (C3 compensates its own solve time, not the network's delay; the task's outcome
+/// is printed, not asserted). 100 ms each way: the plans come about 203 ms after their state,
+/// past the 0.15 s limit: each is rejected as too old and counted, the arm holds, and the age
+/// still shows in the summary. The loop keeps its deadline in both.
 #[test]
 fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (status, log, s) = delayed_run("delay20", Duration::from_millis(20), &[]);
-    let age = plan_age_p50_ms(&s);
+    let (age, t) = (plan_age_p50_ms(&s), &s["operators"]["trajectory"]);
     let r = &s["operators"]["report"];
-    println!("20 ms each way: plan age {}; success {}; {r}", s["operators"]["trajectory"]["plan_age_ms"], r["success"]);
+    println!("20 ms each way: {t}; success {}; {r}", r["success"]);
     assert!((40.0..80.0).contains(&age), "plan age p50 {age} ms with a 40 ms round trip");
+    assert!(t["plans_accepted"].as_u64().unwrap() > 1000 && t["plans_rejected"]["too_old"] == 0, "{t}");
     assert!(status.success() || log.contains("the task failed"), "{log}");
     check_loop(&s, 0.005, MAX_CYCLE_MS);
 
-    let (_, _, s) = delayed_run("delay100", Duration::from_millis(100), &[]);
-    let age = plan_age_p50_ms(&s);
-    let r = &s["operators"]["report"];
-    println!(
-        "100 ms each way: plan age {}; success {}; {r}",
-        s["operators"]["trajectory"]["plan_age_ms"], r["success"]
-    );
+    let (_, log, s) = delayed_run("delay100", Duration::from_millis(100), &["--duration", "4s"]);
+    let (age, t) = (plan_age_p50_ms(&s), &s["operators"]["trajectory"]);
+    println!("100 ms each way: {t}");
     assert!((200.0..260.0).contains(&age), "plan age p50 {age} ms with a 200 ms round trip");
-    check_loop(&s, 0.005, MAX_CYCLE_MS);
-
-    let (_, log, s) = delayed_run(
-        "delay100-limit",
-        Duration::from_millis(100),
-        &["--set", "trajectory.max_plan_age_s=0.15", "--duration", "4s"],
-    );
-    let t = &s["operators"]["trajectory"];
-    println!("100 ms each way, plans older than 0.15 s refused: {t}");
     assert_eq!(t["plans_accepted"], 0, "{t}: {log}");
     assert!(t["plans_rejected"]["too_old"].as_u64().unwrap() > 50, "{t}");
     assert_eq!(s["operators"]["report"]["success"], false);

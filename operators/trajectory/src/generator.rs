@@ -8,7 +8,10 @@ use palmflow_messages::LcsParts;
 #[serde(deny_unknown_fields, default)]
 pub struct TrajectoryParams {
     /// A plan whose state time is older than this is no longer followed: the generator holds the
-    /// last commanded position with zero force. Seconds; default 0.3 (the C3 horizon, 4 x 0.075 s).
+    /// last commanded position with zero force (and a plan already this old on arrival is
+    /// rejected). Seconds; default 0.15, half of C3's horizon (4 x 0.075 s): an older plan has
+    /// used up half of what it planned, and real-time plans arrive 1-15 ms after their state
+    /// (the summary's `plan_age_ms`), so only a fault (a lost MPC, a cut or slow link) reaches it.
     pub max_plan_age_s: f64,
     /// Weight of the old value in the solve-time filter `tau <- (1 - a) tau_new + a tau`
     /// (the paper's authors use 0.95). Dimensionless in [0, 1); default 0.95.
@@ -55,7 +58,7 @@ pub const EE_DISK_WEIGHT_N: [f64; 3] = [0.0, 0.0, -0.37 * 9.81];
 impl Default for TrajectoryParams {
     fn default() -> Self {
         Self {
-            max_plan_age_s: 0.3,
+            max_plan_age_s: 0.15,
             solve_time_filter: 0.95,
             shift_by_solve_time: true,
             ee_weight_n: EE_DISK_WEIGHT_N,
@@ -200,6 +203,8 @@ pub struct TrajectoryGenerator {
     filtered_solve_s: Option<f64>,
     plans_accepted: u64,
     rejected: RejectionCounts,
+    /// The first rejection of each kind, to say what was wrong (no heap data: kept in the loop).
+    first_rejected: [Option<PlanError>; PlanError::KINDS.len()],
 }
 
 /// Gap below which a plan knot coincides with the switch knot, s (with `min_knot_lead_s` 0).
@@ -217,6 +222,7 @@ impl TrajectoryGenerator {
             filtered_solve_s: None,
             plans_accepted: 0,
             rejected: [0; PlanError::KINDS.len()],
+            first_rejected: Default::default(),
         })
     }
 
@@ -239,6 +245,11 @@ impl TrajectoryGenerator {
         &self.rejected
     }
 
+    /// The first rejection of each kind ([`PlanError::KINDS`] order), if any.
+    pub fn first_rejections(&self) -> &[Option<PlanError>; PlanError::KINDS.len()] {
+        &self.first_rejected
+    }
+
     /// Plans taken.
     pub fn plans_accepted(&self) -> u64 {
         self.plans_accepted
@@ -258,6 +269,7 @@ impl TrajectoryGenerator {
     pub fn on_plan(&mut self, plan: &PlanView<'_>, t_now_s: f64) -> Result<(), PlanError> {
         if let Err(e) = check_plan(plan).and_then(|()| self.check_admission(plan, t_now_s)) {
             self.rejected[e.kind()] += 1;
+            self.first_rejected[e.kind()].get_or_insert_with(|| e.clone());
             return Err(e);
         }
         self.plans_accepted += 1;
@@ -532,10 +544,11 @@ mod tests {
         assert_eq!(g.sample(0.0).f.norm(), 0.0);
         let (x, u) = plan(0.55, 0.1, 13.0);
         g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
-        g.update(0.2, [0.0; 3]);
+        let limit = TrajectoryParams::default().max_plan_age_s;
+        g.update(0.9 * limit, [0.0; 3]);
         assert_eq!(g.mode(), TrajectoryMode::Tracking);
-        let p_at_expiry = g.sample(0.31).p;
-        g.update(0.31, [0.0; 3]);
+        let p_at_expiry = g.sample(limit + 0.01).p;
+        g.update(limit + 0.01, [0.0; 3]);
         assert_eq!(g.mode(), TrajectoryMode::Expired);
         let held = g.sample(5.0);
         assert!((held.p - p_at_expiry).norm() < 1e-12);

@@ -185,9 +185,15 @@ impl Operator for TrajectoryOp {
         {
             spans.push([t0, h.last_s]);
         }
+        let first: serde_json::Map<String, serde_json::Value> = crate::PlanError::KINDS
+            .iter()
+            .zip(g.first_rejections())
+            .filter_map(|(k, e)| e.as_ref().map(|e| ((*k).to_string(), e.to_string().into())))
+            .collect();
         Some(serde_json::json!({
             "plans_accepted": g.plans_accepted(),
             "plans_rejected": rejected,
+            "first_rejection": first,
             "plan_age_ms": age,
             "expired_holds": h.count,
             "expired_hold_spans_s": spans,
