@@ -723,17 +723,16 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         // and its promise of the end does not come when it ended with an error).
         let end_key = transport::end_key(&graph.name);
         match clock_op {
-            Some(c) if member_at.contains_key(&c) => {
-                if remote_units_exist {
-                    let publisher = session
-                        .declare_publisher(end_key.clone())
-                        .congestion_control(CongestionControl::Block)
-                        .express(true)
-                        .wait()
-                        .map_err(|e| derr(&end_key, e))?;
-                    end_publisher = Some((publisher, source));
-                }
+            Some(c) if member_at.contains_key(&c) && remote_units_exist => {
+                let publisher = session
+                    .declare_publisher(end_key.clone())
+                    .congestion_control(CongestionControl::Block)
+                    .express(true)
+                    .wait()
+                    .map_err(|e| derr(&end_key, e))?;
+                end_publisher = Some((publisher, source));
             }
+            Some(c) if member_at.contains_key(&c) => {}
             Some(c) => {
                 let (clock, machine) = (graph.operators[c].name.clone(), graph.operators[c].machine.clone());
                 let (prods, stop3) = (producers.clone(), stop.clone());

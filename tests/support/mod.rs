@@ -154,16 +154,19 @@ pub fn namespaces(net: u8) -> Option<Netns> {
 
 /// A launched process whose stderr is read as it comes: the instant of its first line that
 /// contains a marker (the runtime logs `running graph` when the run starts), and all of it.
+/// A process's stderr so far: the text, and each line with when it came.
+type StderrLog = std::sync::Arc<std::sync::Mutex<(String, Vec<(String, std::time::Instant)>)>>;
+
 pub struct Watched {
     pub child: std::process::Child,
-    err: std::sync::Arc<std::sync::Mutex<(String, Vec<(String, std::time::Instant)>)>>,
+    err: StderrLog,
     reader: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Watched {
     pub fn new(mut child: std::process::Child) -> Watched {
         let stderr = child.stderr.take().expect("stderr piped");
-        let err: std::sync::Arc<std::sync::Mutex<(String, Vec<(String, std::time::Instant)>)>> = Default::default();
+        let err: StderrLog = Default::default();
         let e2 = err.clone();
         let reader = std::thread::spawn(move || {
             use std::io::BufRead;

@@ -960,8 +960,10 @@ mod tests {
                 cycles: Some(2000),
                 deadline_misses: Some(1),
                 max_cycle_ns: Some(950_000),
+                max_cycle_at_s: Some(0.5),
                 rt_priority: Some(80),
                 busy_dropped: Default::default(),
+                busy_reads: 0,
             },
             UnitSummary {
                 name: "report".into(),
@@ -969,8 +971,10 @@ mod tests {
                 cycles: None,
                 deadline_misses: None,
                 max_cycle_ns: None,
+                max_cycle_at_s: None,
                 rt_priority: None,
                 busy_dropped: Default::default(),
+                busy_reads: 0,
             },
         ];
         let s = log.summary(4.0, &units);
