@@ -93,6 +93,10 @@ fn list_echo_hz_record_from_other_processes() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// Garbage on a stream: from the process that runs its producer (its source id in the sample's
+/// attachment, as a mis-built or corrupted producer would send it) it is decoded, counted as
+/// malformed and dropped; from any other publisher it is refused unread and counted as foreign.
+/// The pipeline's own samples all arrive.
 #[test]
 fn garbage_on_a_stream_is_counted_and_dropped() {
     use zenoh::Wait;
@@ -136,6 +140,15 @@ fn garbage_on_a_stream_is_counted_and_dropped() {
     })
     .unwrap();
     std::thread::sleep(Duration::from_millis(1000));
+    // The producer's process, from its operator token.
+    let tokens = palmflow_runtime::transport::live_tokens(&session, "pipe/@pf/op/**", Duration::from_secs(2));
+    let process = tokens
+        .iter()
+        .filter_map(|k| palmflow_runtime::transport::OpToken::parse(k))
+        .find(|t| t.op == "src")
+        .map(|t| t.process.to_string())
+        .unwrap_or_else(|| panic!("no token of `src` in {tokens:?}"));
+    let source = palmflow_runtime::transport::source_id(&process).to_le_bytes();
     let publisher = session.declare_publisher("pipe/src/out").wait().unwrap();
     let mut valid = Vec::new();
     palmflow_messages::encode(&palmflow_messages::JointTorque::default(), Default::default(), &mut valid).unwrap();
@@ -150,8 +163,13 @@ fn garbage_on_a_stream_is_counted_and_dropped() {
             1 => valid[..valid.len() / 2].to_vec(),                     // truncated
             _ => valid.clone(),                                         // wrong type
         };
-        publisher.put(payload).wait().unwrap();
+        publisher.put(payload).attachment(source.to_vec()).wait().unwrap();
         sent += 1;
+        std::thread::sleep(Duration::from_millis(3));
+    }
+    // The same bytes from a publisher that does not run `src` (no source id): never decoded.
+    for _ in 0..100 {
+        publisher.put(valid.clone()).wait().unwrap();
         std::thread::sleep(Duration::from_millis(3));
     }
     let (ao, bo) = (finish(a), finish(b));
@@ -161,6 +179,7 @@ fn garbage_on_a_stream_is_counted_and_dropped() {
     let s = summary(&bo);
     let st = &s["streams"][0];
     assert_eq!(st["malformed"].as_u64().unwrap(), sent, "{s}");
+    assert_eq!(st["foreign"].as_u64().unwrap(), 100, "{s}");
     assert_eq!(st["received"], 3000);
     check_pipeline_output(&sink_lines(&sink), 3000, 3.0);
     let logs = stderr(&bo).matches("dropped malformed sample").count();
