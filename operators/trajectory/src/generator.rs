@@ -70,11 +70,18 @@ impl Default for TrajectoryParams {
     }
 }
 
-/// A parameter or plan the generator cannot use.
+/// A parameter the generator cannot use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("trajectory parameter `{field}` = {value}: {rule}")]
+pub struct ParamError {
+    pub field: &'static str,
+    pub value: f64,
+    pub rule: &'static str,
+}
+
+/// Why a plan was rejected at the door.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
-    #[error("trajectory parameter `{field}` = {value}: {rule}")]
-    Param { field: &'static str, value: f64, rule: &'static str },
     #[error("plan has {x} states and {u} inputs; expected the same count, 1..={max}")]
     Shape { x: usize, u: usize, max: usize },
     #[error("plan field `{field}` is not finite (or dt <= 0); the plan was dropped and the previous one is kept")]
@@ -96,59 +103,50 @@ pub type RejectionCounts = [u64; PlanError::KINDS.len()];
 
 impl PlanError {
     /// The kinds of rejection, as reported (`snake_case`).
-    pub const KINDS: [&'static str; 8] = [
-        "bad_param",
-        "shape",
-        "not_finite",
-        "from_the_future",
-        "too_old",
-        "out_of_order",
-        "outside_ee_box",
-        "force_limit",
-    ];
+    pub const KINDS: [&'static str; 7] =
+        ["shape", "not_finite", "from_the_future", "too_old", "out_of_order", "outside_ee_box", "force_limit"];
 
     /// Index of this error's kind in [`Self::KINDS`].
     pub fn kind(&self) -> usize {
         match self {
-            PlanError::Param { .. } => 0,
-            PlanError::Shape { .. } => 1,
-            PlanError::NotFinite { .. } => 2,
-            PlanError::FromTheFuture { .. } => 3,
-            PlanError::TooOld { .. } => 4,
-            PlanError::OutOfOrder => 5,
-            PlanError::OutsideEeBox { .. } => 6,
-            PlanError::ForceLimit { .. } => 7,
+            PlanError::Shape { .. } => 0,
+            PlanError::NotFinite { .. } => 1,
+            PlanError::FromTheFuture { .. } => 2,
+            PlanError::TooOld { .. } => 3,
+            PlanError::OutOfOrder => 4,
+            PlanError::OutsideEeBox { .. } => 5,
+            PlanError::ForceLimit { .. } => 6,
         }
     }
 }
 
 impl TrajectoryParams {
     /// Checks every field; names the one that is wrong.
-    pub fn validate(&self) -> Result<(), PlanError> {
+    pub fn validate(&self) -> Result<(), ParamError> {
         if !(self.max_plan_age_s.is_finite() && self.max_plan_age_s > 0.0) {
-            return Err(PlanError::Param {
+            return Err(ParamError {
                 field: "max_plan_age_s",
                 value: self.max_plan_age_s,
                 rule: "must be a positive number of seconds",
             });
         }
         if !(self.solve_time_filter >= 0.0 && self.solve_time_filter < 1.0) {
-            return Err(PlanError::Param {
+            return Err(ParamError {
                 field: "solve_time_filter",
                 value: self.solve_time_filter,
                 rule: "must be in [0, 1)",
             });
         }
         if let Some(&w) = self.ee_weight_n.iter().find(|w| !w.is_finite()) {
-            return Err(PlanError::Param { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
+            return Err(ParamError { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
         }
         for (field, value) in [("max_plan_lead_s", self.max_plan_lead_s), ("max_force_n", self.max_force_n)] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(PlanError::Param { field, value, rule: "must be a positive number" });
+                return Err(ParamError { field, value, rule: "must be a positive number" });
             }
         }
         if !(self.min_knot_lead_s.is_finite() && (0.0..=1.0).contains(&self.min_knot_lead_s)) {
-            return Err(PlanError::Param {
+            return Err(ParamError {
                 field: "min_knot_lead_s",
                 value: self.min_knot_lead_s,
                 rule: "must be in [0, 1] s",
@@ -157,11 +155,7 @@ impl TrajectoryParams {
         if let Some(b) = &self.ee_box
             && let Some(a) = (0..3).find(|&a| !(b.min[a].is_finite() && b.max[a].is_finite() && b.min[a] < b.max[a]))
         {
-            return Err(PlanError::Param {
-                field: "ee_box",
-                value: b.min[a],
-                rule: "needs finite min < max on every axis",
-            });
+            return Err(ParamError { field: "ee_box", value: b.min[a], rule: "needs finite min < max on every axis" });
         }
         Ok(())
     }
@@ -211,7 +205,7 @@ pub struct TrajectoryGenerator {
 const MIN_KNOT_GAP_S: f64 = 1e-4;
 
 impl TrajectoryGenerator {
-    pub fn new(params: TrajectoryParams) -> Result<Self, PlanError> {
+    pub fn new(params: TrajectoryParams) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self {
             params,
