@@ -135,17 +135,20 @@ fn two_machine_split_gives_the_one_machine_run() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let mpc = Command::new(bin)
-        .args(["launch", g, "--machine", "mpc", "--connect", &endpoint, "--no-run-dir", "--listen", "tcp/127.0.0.1:0"])
-        .current_dir(root())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
     // A rogue peer (no palmflow process) promises that C3 is done, over and over, from the
     // start: if the robot took it, its barrier would open and it would run on without waiting
     // for plans, and the streams would differ from the one-process run.
     let rogue = support::rogue::Rogue::connect(&endpoint, "tray-retrieval");
+    // Before mpc starts, the robot hears the rogue (its promise subscriber matches).
+    {
+        use zenoh::Wait;
+        let probe = rogue.session.declare_publisher("tray-retrieval/@pf/g/c3").wait().unwrap();
+        let t = std::time::Instant::now();
+        while !probe.matching_status().wait().unwrap().matching() {
+            assert!(t.elapsed() < std::time::Duration::from_secs(60), "the robot never subscribed to C3's promises");
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let spam = {
         let stop = stop.clone();
@@ -160,6 +163,13 @@ fn two_machine_split_gives_the_one_machine_run() {
             n
         })
     };
+    let mpc = Command::new(bin)
+        .args(["launch", g, "--machine", "mpc", "--connect", &endpoint, "--no-run-dir", "--listen", "tcp/127.0.0.1:0"])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     let (r, m) = (robot.wait_with_output().unwrap(), mpc.wait_with_output().unwrap());
     stop.store(true, Ordering::Release);
     let sent = spam.join().unwrap();
