@@ -1,7 +1,6 @@
 //! A rogue Zenoh peer: a session of the test process (no palmflow process, no operator token)
 //! that publishes on the graph's keys.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -62,28 +61,6 @@ impl Rogue {
             p = p.attachment(a.to_vec());
         }
         p.wait().unwrap();
-    }
-
-    /// Puts `value` on `key` every `period` until `stop` is set, from a thread; returns the
-    /// count sent when joined.
-    pub fn spam(
-        self: &Arc<Self>,
-        key: String,
-        bytes: Vec<u8>,
-        attachment: Option<[u8; 8]>,
-        period: Duration,
-        stop: Arc<AtomicBool>,
-    ) -> std::thread::JoinHandle<u64> {
-        let me = self.clone();
-        std::thread::spawn(move || {
-            let mut n = 0;
-            while !stop.load(Ordering::Acquire) {
-                me.put(&key, bytes.clone(), attachment);
-                n += 1;
-                std::thread::sleep(period);
-            }
-            n
-        })
     }
 }
 
