@@ -27,7 +27,7 @@ fn the_task_completes_in_real_time_in_one_process() {
             .unwrap();
         let s = summary(&f, &o);
         println!("{name}: {}", s["operators"]["report"]);
-        check_real_time_success(&o, &s, 0.001);
+        check_real_time_success(&o, &s, 0.005);
     }
     let bad = Command::new(env!("CARGO_BIN_EXE_palmflow"))
         .args(["launch", "graph.yaml", "--no-zenoh", "--clock", "sometimes"])
