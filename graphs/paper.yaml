@@ -53,7 +53,7 @@ operators:
     kind: osc
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory }
+    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint }
   report:
     kind: report
     inputs:

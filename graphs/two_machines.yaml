@@ -99,7 +99,7 @@ operators:
       schedule:
         - { after_target: 1, controller: {} }
         - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
-    inputs: { joint_state: sim/joint_state, ee_trajectory: trajectory/ee_trajectory, task: task/status }
+    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint, task: task/status }
   report:
     machine: robot
     # At the end: the run summary (operators.report of the run folder's summary.json, or of

@@ -185,7 +185,7 @@ fn two_machine_split_gives_the_one_machine_run() {
     let single: Vec<_> = recording(&one).into_iter().filter(|m| split.iter().any(|s| s.0 == m.0)).collect();
     assert!(split.iter().any(|m| m.0.ends_with("sim/joint_state")));
     assert!(
-        split.iter().any(|m| m.0.ends_with("trajectory/ee_trajectory")),
+        split.iter().any(|m| m.0.ends_with("trajectory/setpoint")),
         "plans from the other machine reached the loop"
     );
     assert_eq!(single.len(), split.len());

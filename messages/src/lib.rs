@@ -111,7 +111,7 @@ pub fn all_types() -> &'static [MessageType] {
         MessageType::of::<TrayPose>(),
         MessageType::of::<Target>(),
         MessageType::of::<C3Plan>(),
-        MessageType::of::<EeTrajectory>(),
+        MessageType::of::<EeSetpoint>(),
         MessageType::of::<Image>(),
         MessageType::of::<TaskStatus>(),
         MessageType::of::<LoopDiagnostics>(),

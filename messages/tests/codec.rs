@@ -40,7 +40,7 @@ fn every_type_round_trips() {
         status: SolveStatus::MaxIterations,
         ..Default::default()
     });
-    roundtrip(EeTrajectory { n_knots: 3, hold: true, ..Default::default() });
+    roundtrip(EeSetpoint { p: [0.5, 0.0, 0.45], f: [0.0, 0.0, 9.81], hold: true, ..Default::default() });
     roundtrip(Image { width: 2, height: 2, data: vec![0, 64, 128, 255], ..Default::default() });
     roundtrip(TaskStatus {
         reached_ns: [Some(3), None, None, None, None, None, None, None],

@@ -2,7 +2,7 @@
 
 mod c3_diagnostics;
 mod c3_plan;
-mod ee_trajectory;
+mod ee_setpoint;
 mod franka_status;
 mod image;
 mod joint_state;
@@ -18,7 +18,7 @@ mod tray_pose;
 
 pub use c3_diagnostics::C3Diagnostics;
 pub use c3_plan::C3Plan;
-pub use ee_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeTrajectory};
+pub use ee_setpoint::EeSetpoint;
 pub use franka_status::FrankaStatus;
 pub use image::Image;
 pub use joint_state::{JointState, N_JOINTS};

@@ -17,7 +17,7 @@ pub struct OscDiagnostics {
     pub f_ff: [f64; 3],
     /// Commanded joint torques, N m.
     pub tau: [f64; N_JOINTS],
-    /// True while in safe hold (plan too old).
+    /// True while the setpoint is a hold (no plan yet, or it expired), or there is none.
     pub hold: bool,
 }
 impl_message!(OscDiagnostics, "palmflow/OscDiagnostics/1");

@@ -11,20 +11,20 @@ mod common;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use common::{AbaPlant, DT_S, Q_INIT, panda_with_disk};
+use common::{AbaPlant, DT_S, Q_INIT, at, panda_with_disk};
 use criterion::Criterion;
 use nalgebra::Vector3;
 use palmflow_osc::{
-    ClarabelAccuracy, ClarabelSolver, DenseSolver, EeTrajectory, JointState, Osc, OscParams, OscQp, QpSolution,
+    ClarabelAccuracy, ClarabelSolver, DenseSolver, EeReference, JointState, Osc, OscParams, OscQp, QpSolution,
     SolverKind,
 };
+use palmflow_trajectory::EeTrajectory;
 
-/// One recorded tick: state, time, and the trajectory delivered at it (if any).
+/// One recorded tick: state and the reference of the tick.
 #[derive(Clone, Copy)]
 struct Rec {
     state: JointState,
-    t: f64,
-    traj: Option<EeTrajectory>,
+    reference: EeReference,
 }
 
 fn circle_window(t: f64) -> EeTrajectory {
@@ -53,14 +53,20 @@ fn record(params: OscParams, n: usize, scenario: &str) -> (Vec<Rec>, Vec<OscQp>)
     let mut plant = AbaPlant::new(Q_INIT);
     let step = EeTrajectory::constant([0.45, 0.15, 0.55], [0.0; 3], 0.0, 1e3).unwrap();
     let (mut recs, mut qps) = (Vec::new(), Vec::new());
+    let mut window = circle_window(0.0);
     for k in 0..n {
         let t = k as f64 * DT_S;
-        let traj = match scenario {
-            "circle" => (k % 10 == 0).then(|| circle_window(t)),
-            _ => (k == 0).then_some(step),
+        let reference = match scenario {
+            "circle" => {
+                if k % 10 == 0 {
+                    window = circle_window(t);
+                }
+                at(&window, t)
+            }
+            _ => at(&step, t),
         };
-        let out = *osc.tick(&plant.state, t, traj.as_ref());
-        recs.push(Rec { state: plant.state, t, traj });
+        let out = *osc.tick(&plant.state, Some(&reference));
+        recs.push(Rec { state: plant.state, reference });
         qps.push(osc.qp().clone());
         plant.step(&out.tau, Vector3::zeros(), DT_S);
     }
@@ -72,7 +78,7 @@ fn replay_tick(osc: &mut Osc, recs: &[Rec], i: &mut usize) {
     if i.is_multiple_of(recs.len()) {
         osc.reset();
     }
-    black_box(osc.tick(&r.state, r.t, r.traj.as_ref()));
+    black_box(osc.tick(&r.state, Some(&r.reference)));
     *i += 1;
 }
 

@@ -10,7 +10,6 @@ use crate::dense::DenseSolver;
 use crate::error::OscError;
 use crate::params::{OscParams, SolverKind};
 use crate::qp::{BoundState, NV, OscQp, QpSolution, QpStatus, Vector7};
-use palmflow_trajectory::{EeSample, EeTrajectory, TrajectoryError};
 
 /// Measured arm state.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -21,14 +20,44 @@ pub struct JointState {
     pub v: [f64; NV],
 }
 
+/// The EE command of one tick: the trajectory operator's setpoint (world frame, SI units). The
+/// OSC tracks it as given; timing, expiry and holds are the trajectory's.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct EeReference {
+    /// Desired EE position, m.
+    pub p: [f64; 3],
+    /// Desired EE velocity, m/s.
+    pub v: [f64; 3],
+    /// Desired EE acceleration (feed-forward), m/s^2.
+    pub a: [f64; 3],
+    /// Force the EE exerts on the environment (`lambda_des`), N.
+    pub f: [f64; 3],
+    /// The producer holds (no plan, or it expired); reported in the diagnostics.
+    pub hold: bool,
+}
+
+impl EeReference {
+    /// Holding `p` still, with force `f` (e.g. `[0, 0, m g]` to carry a mass m).
+    pub fn at(p: [f64; 3], f: [f64; 3]) -> Self {
+        Self { p, f, ..Self::default() }
+    }
+
+    fn is_finite(&self) -> bool {
+        [self.p, self.v, self.a, self.f].iter().flatten().all(|x| x.is_finite())
+    }
+}
+
 /// What the OSC tracks this tick.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum ReferenceMode {
-    /// No trajectory yet or it expired: hold the EE position latched when entering hold, flat,
-    /// zero velocity, zero force feed-forward.
+    /// No reference this tick (none yet, stale, or not finite): the EE is only damped (target
+    /// velocity zero, no position target, zero force), flat, with the joint objective. Nothing
+    /// is latched: the trajectory owns holding a position.
     #[default]
+    Damp,
+    /// Tracking a reference that is a hold.
     Hold,
-    /// Tracking the current trajectory.
+    /// Tracking a moving reference.
     Track,
 }
 
@@ -41,14 +70,14 @@ pub enum OscStatus {
     /// The QP failed or its torque was not finite (see `diagnostics.qp_status`): the previous
     /// command is sent again.
     QpFailed,
-    /// The joint state or time was not finite: the previous command is sent again.
+    /// The joint state was not finite: the previous command is sent again.
     BadState,
 }
 
 /// Diagnostics of the last tick, plus counters since construction.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
 pub struct OscDiagnostics {
-    /// Hold or track.
+    /// Damp, hold or track.
     pub mode: ReferenceMode,
     /// QP solver outcome.
     pub qp_status: QpStatus,
@@ -78,14 +107,10 @@ pub struct OscDiagnostics {
     pub ticks: u64,
     /// Ticks whose QP failed (previous command sent).
     pub qp_failures: u64,
-    /// Ticks with a non-finite joint state or time (previous command sent).
+    /// Ticks with a non-finite joint state (previous command sent).
     pub bad_states: u64,
-    /// Trajectories accepted.
-    pub trajectories_accepted: u64,
-    /// Trajectories rejected (the last valid one is kept).
-    pub trajectories_rejected: u64,
-    /// Why the last rejected trajectory was rejected.
-    pub last_rejection: Option<TrajectoryError>,
+    /// References refused because a value was not finite (the tick damps instead).
+    pub bad_references: u64,
 }
 
 /// What one tick produces.
@@ -111,9 +136,6 @@ pub struct Osc {
     sol: QpSolution,
     dense: DenseSolver,
     clarabel: ClarabelSolver,
-    trajectory: EeTrajectory,
-    has_trajectory: bool,
-    hold_p_w_ee: Option<Vector3<f64>>,
     last_tau: Option<[f64; NV]>,
     out: OscOutput,
 }
@@ -146,9 +168,6 @@ impl Osc {
             sol: QpSolution::default(),
             dense: DenseSolver::new(params.dense_max_iterations),
             clarabel: ClarabelSolver::new(ClarabelAccuracy::Default),
-            trajectory: EeTrajectory::default(),
-            has_trajectory: false,
-            hold_p_w_ee: None,
             last_tau: None,
             out: OscOutput::default(),
             model,
@@ -166,11 +185,6 @@ impl Osc {
         &self.model
     }
 
-    /// The current (last accepted) trajectory, if any.
-    pub fn trajectory(&self) -> Option<&EeTrajectory> {
-        self.has_trajectory.then_some(&self.trajectory)
-    }
-
     /// The last output.
     pub fn output(&self) -> &OscOutput {
         &self.out
@@ -181,41 +195,26 @@ impl Osc {
         &self.qp
     }
 
-    /// Accepts a new trajectory if it is valid; otherwise counts the rejection, records why, and
-    /// keeps the last valid one. No allocation.
-    pub fn set_trajectory(&mut self, trajectory: &EeTrajectory) -> Result<(), TrajectoryError> {
-        let d = &mut self.out.diagnostics;
-        match trajectory.validate() {
-            Ok(()) => {
-                self.trajectory.clone_from(trajectory);
-                self.has_trajectory = true;
-                d.trajectories_accepted += 1;
-                Ok(())
-            }
-            Err(e) => {
-                d.trajectories_rejected += 1;
-                d.last_rejection = Some(e);
-                Err(e)
-            }
-        }
-    }
-
-    /// One control cycle at time `t_s` (s, the trajectory's clock) for the measured `state`.
-    /// `new_trajectory`: a trajectory received since the last tick, if any (as
-    /// [`Osc::set_trajectory`]). Returns the torque command, status and diagnostics.
-    pub fn tick(&mut self, state: &JointState, t_s: f64, new_trajectory: Option<&EeTrajectory>) -> &OscOutput {
-        if let Some(tr) = new_trajectory {
-            // A rejection is counted and recorded in the diagnostics.
-            let _ = self.set_trajectory(tr);
-        }
+    /// One control cycle for the measured `state`, tracking `reference` (this tick's setpoint;
+    /// `None` when there is none or it is stale: the EE is then damped, see
+    /// [`ReferenceMode::Damp`]). A reference with a non-finite value is refused the same way and
+    /// counted. Returns the torque command, status and diagnostics.
+    pub fn tick(&mut self, state: &JointState, reference: Option<&EeReference>) -> &OscOutput {
         self.out.diagnostics.ticks += 1;
         let finite = state.q.iter().chain(state.v.iter()).all(|x| x.is_finite());
-        if !finite || !t_s.is_finite() {
+        if !finite {
             self.out.diagnostics.bad_states += 1;
             self.fallback(state, OscStatus::BadState);
             return &self.out;
         }
-        self.build_qp(state, t_s);
+        let reference = match reference {
+            Some(r) if !r.is_finite() => {
+                self.out.diagnostics.bad_references += 1;
+                None
+            }
+            r => r.copied(),
+        };
+        self.build_qp(state, reference.as_ref());
         match self.params.solver {
             SolverKind::Dense => self.dense.solve(&self.qp, &mut self.sol),
             SolverKind::Clarabel => self.clarabel.solve(&self.qp, &mut self.sol),
@@ -253,7 +252,7 @@ impl Osc {
     }
 
     /// Fills the QP for this tick and the tracking diagnostics.
-    fn build_qp(&mut self, state: &JointState, t_s: f64) {
+    fn build_qp(&mut self, state: &JointState, reference: Option<&EeReference>) {
         let (q, v) = (&state.q, &state.v);
         let lwa = ReferenceFrame::LocalWorldAligned;
         let zero = Vector3::zeros();
@@ -272,27 +271,27 @@ impl Osc {
         let h = nonlinear_effects(&self.model, &mut self.data, q, v).expect("q, v have nv entries");
         self.qp.bias.copy_from(h);
 
-        // Reference: the trajectory until it expires, then hold the pose latched on entry.
-        let reference = if self.has_trajectory && t_s <= self.trajectory.end_s() {
-            self.hold_p_w_ee = None;
-            self.out.diagnostics.mode = ReferenceMode::Track;
-            self.trajectory.evaluate(t_s)
-        } else {
-            let p_hold = *self.hold_p_w_ee.get_or_insert(p_w_ee);
-            self.out.diagnostics.mode = ReferenceMode::Hold;
-            EeSample { p: p_hold, ..EeSample::default() }
+        // Without a reference, damp: the measured position is the target (no position error),
+        // zero velocity, acceleration and force.
+        let v3 = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        let (r_p, r_v, r_a, r_f, mode) = match reference {
+            Some(r) => {
+                (v3(r.p), v3(r.v), v3(r.a), v3(r.f), if r.hold { ReferenceMode::Hold } else { ReferenceMode::Track })
+            }
+            None => (p_w_ee, zero, zero, zero, ReferenceMode::Damp),
         };
+        self.out.diagnostics.mode = mode;
 
         let prm = &self.params;
         self.qp.clear_cost();
         // EE position (eq. 13), clamped to the acceleration bound per axis.
-        let e_p = reference.p - p_w_ee;
-        let e_v = reference.v - v_w_ee;
+        let e_p = r_p - p_w_ee;
+        let e_v = r_v - v_w_ee;
         let mut ydd_p = Vector3::zeros();
         let mut clamped = false;
         let a_max = prm.ee_acceleration_limit_m_per_s2;
         for i in 0..3 {
-            let a = reference.a[i] + prm.position.kp_per_s2[i] * e_p[i] + prm.position.kd_per_s[i] * e_v[i];
+            let a = r_a[i] + prm.position.kp_per_s2[i] * e_p[i] + prm.position.kd_per_s[i] * e_v[i];
             clamped |= a.abs() > a_max;
             ydd_p[i] = a.clamp(-a_max, a_max);
         }
@@ -316,11 +315,11 @@ impl Osc {
         self.qp.add_acceleration_regularization(prm.acceleration_regularization);
         // EE force.
         self.qp.j_lambda = j_pos;
-        self.qp.lambda_des = if prm.force.enabled { reference.f } else { Vector3::zeros() };
+        self.qp.lambda_des = if prm.force.enabled { r_f } else { Vector3::zeros() };
 
         let d = &mut self.out.diagnostics;
         d.p_w_ee = p_w_ee.into();
-        d.p_des_w_ee = reference.p.into();
+        d.p_des_w_ee = r_p.into();
         d.position_error_m = e_p.into();
         d.velocity_error_m_per_s = e_v.into();
         d.orientation_error_rad = UnitQuaternion::identity().angle_to(&pose.rotation);
@@ -357,10 +356,8 @@ impl Osc {
         self.sol.u
     }
 
-    /// Forgets the trajectory, the hold latch and the previous command (e.g. after a restart).
+    /// Forgets the previous command (e.g. after a restart).
     pub fn reset(&mut self) {
-        self.has_trajectory = false;
-        self.hold_p_w_ee = None;
         self.last_tau = None;
         self.dense.reset_warm_start();
     }

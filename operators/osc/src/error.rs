@@ -1,9 +1,8 @@
-//! Bad-input errors of the OSC: parameters, the model it is given, trajectories it receives.
+//! Bad-input errors of the OSC: parameters and the model it is given.
 
-use palmflow_trajectory::TrajectoryError;
-
-/// Errors of [`crate::Osc::new`] and [`crate::OscParams::validate`]. (A rejected trajectory is
-/// a [`TrajectoryError`]; solver outcomes are [`crate::QpStatus`] / [`crate::OscStatus`].)
+/// Errors of [`crate::Osc::new`] and [`crate::OscParams::validate`]. (A refused reference is
+/// counted in [`crate::OscDiagnostics::bad_references`]; solver outcomes are [`crate::QpStatus`]
+/// / [`crate::OscStatus`].)
 #[derive(Debug, thiserror::Error)]
 pub enum OscError {
     /// A parameter breaks its rule.
@@ -30,7 +29,4 @@ pub enum OscError {
     /// The model rejected something (unknown EE frame, bad reflected inertia).
     #[error("osc model: {0}")]
     Model(#[from] palmflow_model::ModelError),
-    /// A trajectory was rejected (see [`TrajectoryError`]).
-    #[error("osc trajectory: {0}")]
-    Trajectory(#[from] TrajectoryError),
 }

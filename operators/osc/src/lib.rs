@@ -10,25 +10,27 @@
 //! ydd_cmd,i = ydd_des,i + Kp_i (y_des,i - y_i) + Kd_i (ydot_des,i - ydot_i)
 //! ```
 //!
-//! with the objectives i: EE position (the origin of the `ee_disk` frame, tracking an
-//! [`EeTrajectory`], command clamped to an acceleration bound), EE orientation (flat: identity
+//! with the objectives i: EE position (the origin of the `ee_disk` frame, tracking the
+//! [`EeReference`] of the tick: position, velocity, acceleration; command clamped to an
+//! acceleration bound), EE orientation (flat: identity
 //! quaternion, zero angular velocity), one joint held at a fixed angle (joint 2 at 1.6 rad,
-//! elbow down), and the EE force `lambda_des` from the trajectory (switchable off,
+//! elbow down), and the EE force `lambda_des` from the reference (switchable off,
 //! [`ForceObjective::enabled`]). The command is `u`, or `u - g(q)` on hardware (the Franka adds
-//! gravity). Without a valid, unexpired trajectory the OSC holds the EE position latched when
-//! entering hold, with zero force. A failed QP never reaches the robot: the previous command is
+//! gravity). The OSC has no spline and no hold of its own: the trajectory operator samples the
+//! plan and decides when to hold; a tick without a (finite) reference only damps the EE
+//! ([`ReferenceMode::Damp`]). A failed QP never reaches the robot: the previous command is
 //! repeated and the failure counted ([`OscDiagnostics`]).
 //!
 //! ```
-//! use palmflow_osc::{EeTrajectory, JointState, Osc, OscParams, OscStatus};
+//! use palmflow_osc::{EeReference, JointState, Osc, OscParams, OscStatus};
 //! # let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
 //! #     .join("../../models/panda_with_disk.urdf");
 //! let model = palmflow_model::Model::from_urdf_file(&path)?;
 //! let mut osc = Osc::new(model, OscParams::default())?;
 //! // Hold the EE at the paper's start position, pushing up with 9.81 N (a 1 kg tray).
-//! let traj = EeTrajectory::constant([0.55, 0.0, 0.45], [0.0, 0.0, 9.81], 0.0, 1.0)?;
+//! let reference = EeReference::at([0.55, 0.0, 0.45], [0.0, 0.0, 9.81]);
 //! let state = JointState { q: [-1.3, 1.6, 1.6, -2.1, 1.57, 1.62, -0.81], v: [0.0; 7] };
-//! let out = osc.tick(&state, 0.0, Some(&traj)); // later ticks: None until a new trajectory
+//! let out = osc.tick(&state, Some(&reference)); // every tick: that tick's reference
 //! assert_eq!(out.status, OscStatus::Solved);
 //! let tau = out.tau; // N m, to the robot
 //! # assert!(tau.iter().all(|t| t.is_finite()));
@@ -56,10 +58,8 @@ pub mod params;
 pub mod qp;
 
 pub use clarabel_backend::{ClarabelAccuracy, ClarabelSolver};
-pub use controller::{JointState, Osc, OscDiagnostics, OscOutput, OscStatus, ReferenceMode};
+pub use controller::{EeReference, JointState, Osc, OscDiagnostics, OscOutput, OscStatus, ReferenceMode};
 pub use dense::DenseSolver;
 pub use error::OscError;
-/// The EE reference type is the trajectory operator's ([`palmflow_trajectory`]).
-pub use palmflow_trajectory::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};
 pub use params::{ForceObjective, JointObjective, OscParams, SolverKind, TaskGains};
 pub use qp::{BoundState, Matrix3x7, Matrix7, NF, NV, OscQp, QpSolution, QpStatus, Vector7};

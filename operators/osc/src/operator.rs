@@ -1,8 +1,8 @@
-//! The `osc` operator (control loop): joint state and EE trajectory in, joint torques out.
+//! The `osc` operator (control loop): joint state and the EE setpoint in, joint torques out.
 
-use crate::{EeTrajectory, JointState, Osc, OscParams, OscStatus, ReferenceMode};
+use crate::{EeReference, JointState, Osc, OscParams, OscStatus, ReferenceMode};
 use palmflow_messages::{
-    EeTrajectory as EeTrajectoryMsg, JointState as JointStateMsg, JointTorque, OscDiagnostics, SolveStatus, TaskStatus,
+    EeSetpoint, JointState as JointStateMsg, JointTorque, OscDiagnostics, SolveStatus, TaskStatus,
 };
 use palmflow_model::Model;
 use palmflow_runtime::{
@@ -21,6 +21,9 @@ pub struct OscOpParams {
     /// Gain schedule on task progress (needs the `task` input): from the tick the task reports
     /// target `after_target` (1-based) reached, `controller` replaces the one before. In order.
     pub schedule: Vec<ScheduledController>,
+    /// A setpoint older than this is not tracked: the OSC damps the EE until a fresh one comes
+    /// (a watchdog on the trajectory, whose setpoints come every tick), ms. Default 5.
+    pub setpoint_timeout_ms: f64,
 }
 
 /// One step of the gain schedule of [`OscOpParams::schedule`].
@@ -35,12 +38,18 @@ pub struct ScheduledController {
 
 impl Default for OscOpParams {
     fn default() -> Self {
-        Self { urdf: "models/panda_with_disk.urdf".into(), controller: OscParams::default(), schedule: Vec::new() }
+        Self {
+            urdf: "models/panda_with_disk.urdf".into(),
+            controller: OscParams::default(),
+            schedule: Vec::new(),
+            setpoint_timeout_ms: 5.0,
+        }
     }
 }
 
 impl Params for OscOpParams {
     fn validate(&self, check: &mut ParamCheck) {
+        check.positive("setpoint_timeout_ms", self.setpoint_timeout_ms);
         if let Err(e) = self.controller.validate() {
             check.require(false, "controller", &e.to_string(), "(see message)");
         }
@@ -65,41 +74,33 @@ fn scheduled(schedule: &[u32], reached: u32) -> usize {
     schedule.iter().take_while(|&&after| after <= reached).count()
 }
 
-/// Ports: `joint_state` (JointState) and `ee_trajectory` (EeTrajectory, optional) in;
-/// `torque` (JointTorque) and `diagnostics` (OscDiagnostics) out.
+/// Ports: `joint_state` (JointState), `setpoint` (EeSetpoint, optional) and `task` (TaskStatus,
+/// optional, for the gain schedule) in; `torque` (JointTorque) and `diagnostics`
+/// (OscDiagnostics) out.
 pub struct OscOp {
     /// The base controller, then the schedule's; `active` indexes them.
     oscs: Vec<Osc>,
     after_targets: Vec<u32>,
     active: usize,
-    traj: EeTrajectory,
+    timeout_ns: u64,
     joint_state: Input<JointStateMsg>,
-    ee_trajectory: Input<EeTrajectoryMsg>,
+    setpoint: Input<EeSetpoint>,
     task: Input<TaskStatus>,
     torque: Output<JointTorque>,
     diagnostics: Output<OscDiagnostics>,
     seq: u64,
 }
 
-/// Copies a trajectory message into the OSC's type without judging it (the OSC validates,
-/// counts and rejects). A knot count beyond capacity stays visible to that validation.
-/// Knot times become seconds since the run's start ([`Io::secs`]).
-fn copy_trajectory(msg: &EeTrajectoryMsg, io: &Io, tr: &mut EeTrajectory) {
-    let n = (msg.n_knots as usize).min(crate::EE_TRAJECTORY_MAX_KNOTS);
-    for i in 0..n {
-        tr.t_s[i] = io.secs(msg.t_ns[i]);
-        tr.p[i] = msg.p[i];
-        tr.v[i] = msg.v[i];
-        tr.f[i] = msg.f[i];
-    }
-    tr.n = msg.n_knots as usize;
+/// The OSC's reference of a setpoint message (its one converter; the OSC judges the values).
+fn reference(msg: &EeSetpoint) -> EeReference {
+    EeReference { p: msg.p, v: msg.v, a: msg.a, f: msg.f, hold: msg.hold }
 }
 
 impl Operator for OscOp {
     type Params = OscOpParams;
     const INPUTS: &'static [PortDecl] = &[
         input::<JointStateMsg>("joint_state"),
-        input::<EeTrajectoryMsg>("ee_trajectory").optional(),
+        input::<EeSetpoint>("setpoint").optional(),
         input::<TaskStatus>("task").optional().delayed(),
     ];
     const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque"), output::<OscDiagnostics>("diagnostics")];
@@ -125,9 +126,9 @@ impl Operator for OscOp {
             oscs,
             after_targets: p.schedule.iter().map(|s| s.after_target).collect(),
             active: 0,
-            traj: EeTrajectory::default(),
+            timeout_ns: (p.setpoint_timeout_ms * 1e6) as u64,
             joint_state: setup.input("joint_state")?,
-            ee_trajectory: setup.input("ee_trajectory")?,
+            setpoint: setup.input("setpoint")?,
             task,
             torque: setup.output("torque")?,
             diagnostics: setup.output("diagnostics")?,
@@ -138,20 +139,15 @@ impl Operator for OscOp {
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
         let (state, stamp) = (JointState { q: js.q, v: js.v }, js.stamp_ns);
-        let fresh = match io.read_fresh(&self.ee_trajectory) {
-            Some(msg) => {
-                copy_trajectory(msg, io, &mut self.traj);
-                true
-            }
-            None => false,
-        };
+        let now_ns = io.now_ns();
+        let timeout_ns = self.timeout_ns;
+        let r = io
+            .read(&self.setpoint)
+            .filter(|s| now_ns.saturating_sub(s.stamp_ns) <= timeout_ns)
+            .map(|s| reference(s.value));
         let reached = io.read(&self.task).map_or(0, |s| s.reached_ns.iter().filter(|r| r.is_some()).count() as u32);
-        let want = scheduled(&self.after_targets, reached);
-        // a controller taking over gets the current trajectory
-        let switched = want != self.active;
-        self.active = want;
-        let t_s = io.secs(io.now_ns());
-        let out = *self.oscs[self.active].tick(&state, t_s, (fresh || switched).then_some(&self.traj));
+        self.active = scheduled(&self.after_targets, reached);
+        let out = *self.oscs[self.active].tick(&state, r.as_ref());
         self.seq += 1;
         let tq = io.write(&self.torque);
         tq.stamp_ns = stamp;
@@ -170,7 +166,7 @@ impl Operator for OscOp {
         dm.p_error = d.position_error_m;
         dm.f_ff = d.lambda_des;
         dm.tau = out.tau;
-        dm.hold = d.mode == ReferenceMode::Hold;
+        dm.hold = d.mode != ReferenceMode::Track;
         Ok(())
     }
 }

@@ -5,12 +5,12 @@
 
 mod common;
 
-use common::{AbaPlant, DT_S, Q_INIT, panda_with_disk, tray_mass_kg};
+use common::{AbaPlant, DT_S, Q_INIT, at, panda_with_disk, tray_mass_kg};
 use nalgebra::Vector3;
 use palmflow_osc::{
-    ClarabelAccuracy, ClarabelSolver, EeTrajectory, NV, Osc, OscParams, OscStatus, QpSolution, ReferenceMode,
-    SolverKind,
+    ClarabelAccuracy, ClarabelSolver, NV, Osc, OscParams, OscStatus, QpSolution, ReferenceMode, SolverKind,
 };
+use palmflow_trajectory::EeTrajectory;
 
 const TARGET: [f64; 3] = [0.55, 0.0, 0.45];
 
@@ -38,7 +38,7 @@ fn hold_run(
     let mut last_err = Vector3::zeros();
     for k in 0..steps {
         let t = k as f64 * DT_S;
-        let out = *osc.tick(&plant.state, t, (k == 0).then_some(&traj));
+        let out = *osc.tick(&plant.state, Some(&at(&traj, t)));
         assert_eq!(out.status, OscStatus::Solved, "t = {t}");
         assert_eq!(out.diagnostics.mode, ReferenceMode::Track);
         assert_within_limits(&osc, &out.tau, t);
@@ -111,7 +111,7 @@ fn track_circle(params: OscParams) -> (f64, f64, f64) {
         if new {
             window = circle_window(t, t0);
         }
-        let out = *osc.tick(&plant.state, t, new.then_some(&window));
+        let out = *osc.tick(&plant.state, Some(&at(&window, t)));
         assert_eq!(out.status, OscStatus::Solved, "t = {t}");
         assert_within_limits(&osc, &out.tau, t);
         if k % 50 == 0 {
@@ -164,46 +164,37 @@ fn force_feed_forward_cancels_the_tray_weight_sag() {
     assert!(sag_off >= 5.0 * sag_on.abs(), "sag on {sag_on}, off {sag_off}");
 }
 
+/// Without a reference the OSC latches nothing: it damps the EE (the measured position is the
+/// target every tick, zero force). The arm, pushed into motion, comes to rest near where it
+/// was, and a reference taken up afterwards is tracked from there.
 #[test]
-fn hold_latches_the_pose_when_the_trajectory_expires() {
+fn without_a_reference_the_ee_is_damped_to_rest() {
     let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
     let mut plant = AbaPlant::new(Q_INIT);
-    // No trajectory: hold where the EE is at the first tick.
     let p_start = plant.p_w_ee();
-    for k in 0..500 {
-        let out = *osc.tick(&plant.state, k as f64 * DT_S, None);
-        assert_eq!(out.diagnostics.mode, ReferenceMode::Hold);
-        assert_eq!(out.diagnostics.p_des_w_ee, <[f64; 3]>::from(p_start));
-        assert_eq!(out.diagnostics.lambda_des, [0.0; 3]);
-        plant.step(&out.tau, Vector3::zeros(), DT_S);
-    }
-    assert!((plant.p_w_ee() - p_start).norm() < 1e-3);
-    // A trajectory moving the EE 5 cm along -y in 0.5 s, ending at t = 1.0 s, with a force the
-    // hold must drop.
-    let mut tr = EeTrajectory::default();
+    // A 0.1 m/s push along y first (a reference moving away, 100 ms).
+    let mut push = EeTrajectory::default();
     let p0: [f64; 3] = p_start.into();
-    for k in 0..=10 {
-        let s = k as f64 / 10.0;
-        tr.push(0.5 + 0.05 * k as f64, [p0[0], p0[1] - 0.05 * s, p0[2]], [0.0, -0.1, 0.0], [0.0, 0.0, 2.0]).unwrap();
-    }
-    let mut latched = None;
-    for k in 500..2000 {
-        let t = k as f64 * DT_S;
-        let out = *osc.tick(&plant.state, t, (k == 500).then_some(&tr));
-        let d = out.diagnostics;
-        if t <= 1.0 {
-            assert_eq!(d.mode, ReferenceMode::Track, "t = {t}");
-        } else {
-            assert_eq!(d.mode, ReferenceMode::Hold, "t = {t}");
-            assert_eq!(d.lambda_des, [0.0; 3]);
-            let l = *latched.get_or_insert(d.p_w_ee); // latched = measured at entering hold
-            assert_eq!(d.p_des_w_ee, l);
-        }
+    push.push(0.0, p0, [0.0, 0.1, 0.0], [0.0; 3]).unwrap();
+    push.push(0.1, [p0[0], p0[1] + 0.01, p0[2]], [0.0, 0.1, 0.0], [0.0; 3]).unwrap();
+    for k in 0..100 {
+        let out = *osc.tick(&plant.state, Some(&at(&push, k as f64 * DT_S)));
         plant.step(&out.tau, Vector3::zeros(), DT_S);
     }
-    let l = Vector3::from(latched.unwrap());
-    assert!((l.y - (p0[1] - 0.05)).abs() < 5e-3, "latched near the trajectory's end: {l}");
-    assert!((plant.p_w_ee() - l).norm() < 1e-3);
+    let speed_at_release = plant.v_w_ee().norm();
+    for k in 100..1500 {
+        let out = *osc.tick(&plant.state, None);
+        let d = out.diagnostics;
+        assert_eq!(d.mode, ReferenceMode::Damp, "tick {k}");
+        assert_eq!(d.p_des_w_ee, d.p_w_ee, "tick {k}: the target is where the EE is");
+        assert_eq!(d.lambda_des, [0.0; 3]);
+        plant.step(&out.tau, Vector3::zeros(), DT_S);
+    }
+    let drift = (plant.p_w_ee() - p_start).norm();
+    eprintln!("damp: released at {speed_at_release:.3} m/s, at rest {:.2} mm from the start", drift * 1e3);
+    assert!(speed_at_release > 0.05, "the push moved the EE: {speed_at_release}");
+    assert!(plant.v_w_ee().norm() < 1e-3, "damped to rest: {}", plant.v_w_ee().norm());
+    assert!(drift < 0.02, "stopped near the start: {drift}");
 }
 
 #[test]

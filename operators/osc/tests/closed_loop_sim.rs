@@ -4,11 +4,14 @@
 
 mod common;
 
+use common::at;
+
 use std::path::PathBuf;
 
 use nalgebra::Vector3;
-use palmflow_osc::{EeTrajectory, JointState, NV, Osc, OscParams, OscStatus};
+use palmflow_osc::{JointState, NV, Osc, OscParams, OscStatus};
 use palmflow_sim::Sim;
+use palmflow_trajectory::EeTrajectory;
 
 const TARGET: [f64; 3] = [0.55, 0.0, 0.45];
 
@@ -83,7 +86,7 @@ fn sim_hold_under_gravity_for_5_s_within_1_mm() {
     let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 100.0).unwrap();
     let mut max_err: f64 = 0.0;
     for k in 0..5000 {
-        let out = *osc.tick(&state(&sim), sim.time(), (k == 0).then_some(&tr));
+        let out = *osc.tick(&state(&sim), Some(&at(&tr, sim.time())));
         assert_eq!(out.status, OscStatus::Solved, "tick {k}");
         check_limits(&osc, &out.tau, k);
         sim.step(&out.tau);
@@ -165,7 +168,7 @@ fn track_circle(mut sim: Sim, params: OscParams) -> (f64, f64, f64) {
                 window.push(tj, p, v, [0.0; 3]).unwrap();
             }
         }
-        let out = *osc.tick(&state(&sim), t, new.then_some(&window));
+        let out = *osc.tick(&state(&sim), Some(&at(&window, t)));
         assert_eq!(out.status, OscStatus::Solved, "tick {k}");
         check_limits(&osc, &out.tau, k);
         sim.step(&out.tau);
@@ -193,7 +196,7 @@ fn palm_hold(force_on: bool) -> (f64, f64) {
     let rel0 = sim.ee_pose().unwrap().inverse() * sim.tray_pose();
     let (mut sag_sum, mut n, mut max_slip) = (0.0, 0, 0.0f64);
     for k in 0..3000 {
-        let out = *osc.tick(&state(&sim), sim.time(), (k == 0).then_some(&tr));
+        let out = *osc.tick(&state(&sim), Some(&at(&tr, sim.time())));
         assert_eq!(out.status, OscStatus::Solved, "tick {k}");
         check_limits(&osc, &out.tau, k);
         sim.step(&out.tau);

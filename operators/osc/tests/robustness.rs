@@ -1,61 +1,45 @@
-//! Bad input and failures: trajectory rejection, QP failure and bad-state fallbacks, torque
+//! Bad input and failures: refused references, QP failure and bad-state fallbacks, torque
 //! limits binding in closed loop, hardware gravity removal, parameter validation.
 #![allow(clippy::needless_range_loop)]
 
 mod common;
 
-use common::{AbaPlant, DT_S, Q_INIT, model_path, panda_with_disk};
+use common::{AbaPlant, DT_S, Q_INIT, at, model_path, panda_with_disk};
 use nalgebra::Vector3;
 use palmflow_model::{Data, Model, gravity};
-use palmflow_osc::{
-    BoundState, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory, NV, Osc, OscError, OscParams, OscStatus, ReferenceMode,
-    TrajectoryError,
-};
+use palmflow_osc::{BoundState, EeReference, NV, Osc, OscError, OscParams, OscStatus, ReferenceMode};
+use palmflow_trajectory::EeTrajectory;
 
 const TARGET: [f64; 3] = [0.55, 0.0, 0.45];
 
+/// A reference with a NaN or an infinity is refused and counted; the tick damps the EE (its
+/// measured position as the target, zero force), and the next good reference is tracked.
 #[test]
-fn invalid_trajectories_are_rejected_counted_and_the_last_valid_one_kept() {
+fn a_non_finite_reference_is_refused_counted_and_the_ee_damped() {
     let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
     let mut plant = AbaPlant::new(Q_INIT);
-    let good = EeTrajectory::constant(TARGET, [0.0, 0.0, 3.0], 0.0, 10.0).unwrap();
-    let out = *osc.tick(&plant.state, 0.0, Some(&good));
-    assert_eq!(out.diagnostics.trajectories_accepted, 1);
-    assert_eq!(out.diagnostics.mode, ReferenceMode::Track);
+    let good = EeReference::at(TARGET, [0.0, 0.0, 3.0]);
+    let out = *osc.tick(&plant.state, Some(&good));
+    assert_eq!((out.diagnostics.mode, out.diagnostics.bad_references), (ReferenceMode::Track, 0));
     plant.step(&out.tau, Vector3::zeros(), DT_S);
-
-    let mut nan = EeTrajectory::constant([0.4, 0.1, 0.5], [0.0; 3], 0.0, 10.0).unwrap();
-    nan.p[1][2] = f64::NAN;
-    let mut disordered = EeTrajectory::constant([0.4, 0.1, 0.5], [0.0; 3], 0.0, 10.0).unwrap();
-    disordered.t_s[1] = -1.0;
-    let mut empty = disordered;
-    empty.n = 0;
-    let mut too_long = disordered;
-    too_long.n = EE_TRAJECTORY_MAX_KNOTS + 1;
-    let bad = [
-        (nan, TrajectoryError::NonFinite { knot: 1, field: "p" }),
-        (disordered, TrajectoryError::NonMonotonicTime { knot: 1, t_s: -1.0, t_prev_s: 0.0 }),
-        (empty, TrajectoryError::KnotCount { found: 0, max: EE_TRAJECTORY_MAX_KNOTS }),
-        (too_long, TrajectoryError::KnotCount { found: EE_TRAJECTORY_MAX_KNOTS + 1, max: EE_TRAJECTORY_MAX_KNOTS }),
-    ];
-    for (i, (tr, why)) in bad.iter().enumerate() {
-        let t = (i + 1) as f64 * DT_S;
-        let out = *osc.tick(&plant.state, t, Some(tr));
+    let bad = |field: usize| {
+        let mut r = EeReference::at([0.4, 0.1, 0.5], [0.0, 0.0, 3.0]);
+        [&mut r.p, &mut r.v, &mut r.a, &mut r.f][field][1] = if field == 2 { f64::INFINITY } else { f64::NAN };
+        r
+    };
+    for field in 0..4 {
+        let out = *osc.tick(&plant.state, Some(&bad(field)));
         let d = out.diagnostics;
         assert_eq!(out.status, OscStatus::Solved);
-        assert_eq!(d.trajectories_rejected, i as u64 + 1);
-        assert_eq!(d.trajectories_accepted, 1);
-        assert_eq!(d.last_rejection, Some(*why));
-        // Still tracking the last valid trajectory, with its force.
-        assert_eq!(d.mode, ReferenceMode::Track);
-        assert_eq!(d.p_des_w_ee, TARGET);
-        assert_eq!(d.lambda_des, [0.0, 0.0, 3.0]);
+        assert_eq!(d.bad_references, field as u64 + 1);
+        assert_eq!(d.mode, ReferenceMode::Damp);
+        assert_eq!(d.p_des_w_ee, d.p_w_ee, "no position target");
+        assert_eq!(d.lambda_des, [0.0; 3]);
+        assert!(out.tau.iter().all(|t| t.is_finite()));
         plant.step(&out.tau, Vector3::zeros(), DT_S);
     }
-    assert_eq!(osc.trajectory(), Some(&good));
-    // The error messages say what was expected.
-    let msg = TrajectoryError::NonMonotonicTime { knot: 1, t_s: -1.0, t_prev_s: 0.0 }.to_string();
-    assert!(msg.contains("strictly increase"), "{msg}");
+    let out = *osc.tick(&plant.state, Some(&good));
+    assert_eq!((out.diagnostics.mode, out.diagnostics.p_des_w_ee), (ReferenceMode::Track, TARGET));
 }
 
 #[test]
@@ -65,7 +49,7 @@ fn a_failed_qp_or_bad_state_resends_the_previous_command() {
     let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 10.0).unwrap();
     let mut prev = [0.0; NV];
     for k in 0..100 {
-        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        let out = *osc.tick(&plant.state, Some(&at(&tr, k as f64 * DT_S)));
         assert_eq!(out.status, OscStatus::Solved);
         prev = out.tau;
         plant.step(&out.tau, Vector3::zeros(), DT_S);
@@ -73,7 +57,7 @@ fn a_failed_qp_or_bad_state_resends_the_previous_command() {
     // A finite but absurd velocity overflows the Coriolis terms: the QP data is not finite.
     let mut wild = plant.state;
     wild.v[3] = 1e200;
-    let out = *osc.tick(&wild, 0.1, None);
+    let out = *osc.tick(&wild, None);
     assert_eq!(out.status, OscStatus::QpFailed);
     assert!(!out.diagnostics.qp_status.is_usable(), "{:?}", out.diagnostics.qp_status);
     assert_eq!(out.diagnostics.qp_failures, 1);
@@ -81,16 +65,12 @@ fn a_failed_qp_or_bad_state_resends_the_previous_command() {
     // A NaN joint state.
     let mut nan = plant.state;
     nan.q[2] = f64::NAN;
-    let out = *osc.tick(&nan, 0.101, None);
+    let out = *osc.tick(&nan, None);
     assert_eq!(out.status, OscStatus::BadState);
     assert_eq!(out.diagnostics.bad_states, 1);
     assert_eq!(out.tau, prev);
-    // A NaN time.
-    let out = *osc.tick(&plant.state, f64::NAN, None);
-    assert_eq!(out.status, OscStatus::BadState);
-    assert_eq!(out.diagnostics.bad_states, 2);
     // Recovery.
-    let out = *osc.tick(&plant.state, 0.102, None);
+    let out = *osc.tick(&plant.state, None);
     assert_eq!(out.status, OscStatus::Solved);
     assert_eq!(out.diagnostics.qp_failures, 1);
 }
@@ -100,7 +80,7 @@ fn before_any_command_the_fallback_is_gravity_compensation() {
     let mut osc = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
     let mut s = AbaPlant::new(Q_INIT).state;
     s.v[3] = 1e200;
-    let out = *osc.tick(&s, 0.0, None);
+    let out = *osc.tick(&s, None);
     assert_eq!(out.status, OscStatus::QpFailed);
     let model = panda_with_disk();
     let mut data = Data::new(&model);
@@ -112,7 +92,7 @@ fn before_any_command_the_fallback_is_gravity_compensation() {
     // On hardware (the robot compensates gravity itself) it is zero torque.
     let hw = OscParams { hardware: true, ..OscParams::default() };
     let mut osc = Osc::new(panda_with_disk(), hw).unwrap();
-    assert_eq!(osc.tick(&s, 0.0, None).tau, [0.0; NV]);
+    assert_eq!(osc.tick(&s, None).tau, [0.0; NV]);
 }
 
 #[test]
@@ -127,7 +107,7 @@ fn torque_limits_bind_and_are_respected_every_cycle() {
     let tr = EeTrajectory::constant(goal, [0.0; 3], 0.0, 100.0).unwrap();
     let (mut ticks_active, mut max_active) = (0, 0);
     for k in 0..4000 {
-        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        let out = *osc.tick(&plant.state, Some(&at(&tr, k as f64 * DT_S)));
         assert_eq!(out.status, OscStatus::Solved, "tick {k}");
         let n_active = out.diagnostics.active_limits.iter().filter(|b| **b != BoundState::Free).count();
         ticks_active += (n_active > 0) as usize;
@@ -160,7 +140,7 @@ fn hardware_mode_removes_gravity_from_the_command() {
     let mut plant = AbaPlant::new(Q_INIT);
     let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 100.0).unwrap();
     for k in 0..2000 {
-        let out = *osc.tick(&plant.state, k as f64 * DT_S, (k == 0).then_some(&tr));
+        let out = *osc.tick(&plant.state, Some(&at(&tr, k as f64 * DT_S)));
         let g = gravity(&model, &mut data, &plant.state.q).unwrap().clone();
         let u = osc.last_qp_torque();
         let mut applied = [0.0; NV];

@@ -1,23 +1,17 @@
-//! From C3 plans to a continuous EE command: solve-time shift, jump-free switching, expiry hold.
+//! From C3 plans to a continuous EE command: jump-free switching, checks at the door, expiry hold.
 
 use crate::hermite::{EE_TRAJECTORY_MAX_KNOTS as MAX_KNOTS, EeSample, EeTrajectory};
-use palmflow_messages::LcsParts;
+use palmflow_messages::{LCS_STATE_DIM, LcsParts};
 
 /// Parameters of the [`TrajectoryGenerator`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrajectoryParams {
-    /// A plan whose state time is older than this is no longer followed: the generator holds the
-    /// last commanded position with zero force (and a plan already this old on arrival is
-    /// rejected). Seconds; default 0.15, half of C3's horizon (4 x 0.075 s): an older plan has
+    /// A plan whose first knot is older than this is no longer followed: the generator holds the
+    /// EE where it is with zero force (and a plan already this old on arrival is rejected). Seconds; default 0.15, half of C3's horizon (4 x 0.075 s): an older plan has
     /// used up half of what it planned, and real-time plans arrive 1-15 ms after their state
     /// (the summary's `plan_age_ms`), so only a fault (a lost MPC, a cut or slow link) reaches it.
     pub max_plan_age_s: f64,
-    /// Weight of the old value in the solve-time filter `tau <- (1 - a) tau_new + a tau`
-    /// (the paper's authors use 0.95). Dimensionless in [0, 1); default 0.95.
-    pub solve_time_filter: f64,
-    /// Shift knot times by the filtered solve time (paper section V-C). Default true.
-    pub shift_by_solve_time: bool,
     /// The EE's own weight `m_ee g` (world, N), added to C3's input `u` to give the force the EE
     /// exerts on the environment: `f = u + m_ee g`. C3's `u` is the arm's force on the EE body
     /// (it includes holding the 0.37 kg disk, about 3.63 N up), while the OSC's model already
@@ -59,8 +53,6 @@ impl Default for TrajectoryParams {
     fn default() -> Self {
         Self {
             max_plan_age_s: 0.15,
-            solve_time_filter: 0.95,
-            shift_by_solve_time: true,
             ee_weight_n: EE_DISK_WEIGHT_N,
             max_plan_lead_s: 0.1,
             max_force_n: 50.0,
@@ -130,13 +122,6 @@ impl TrajectoryParams {
                 rule: "must be a positive number of seconds",
             });
         }
-        if !(self.solve_time_filter >= 0.0 && self.solve_time_filter < 1.0) {
-            return Err(ParamError {
-                field: "solve_time_filter",
-                value: self.solve_time_filter,
-                rule: "must be in [0, 1)",
-            });
-        }
         if let Some(&w) = self.ee_weight_n.iter().find(|w| !w.is_finite()) {
             return Err(ParamError { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
         }
@@ -162,16 +147,16 @@ impl TrajectoryParams {
 }
 
 /// The parts of a C3 plan the trajectory needs. `x[i]` is the 19-dim LCS state at knot `i`
-/// (EE position `x[i][0..3]`, EE velocity `x[i][10..13]`), `u[i]` the force on the EE.
+/// (EE position and velocity through [`LcsParts`]), `u[i]` the force on the EE, knot `i` at
+/// `t0_s + i dt_s`. C3 alone compensates its latency: it stamps knot 0 where its solve time puts
+/// it, so the knots are taken as they come.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanView<'a> {
-    /// Time of the state the plan was solved from, s.
-    pub t_state_s: f64,
+    /// Time of knot 0, s.
+    pub t0_s: f64,
     /// Knot spacing, s.
     pub dt_s: f64,
-    /// Solve time of this plan (measured, or modelled in lockstep), s.
-    pub solve_time_s: f64,
-    pub x: &'a [[f64; 19]],
+    pub x: &'a [[f64; LCS_STATE_DIM]],
     pub u: &'a [[f64; 3]],
 }
 
@@ -182,7 +167,7 @@ pub enum TrajectoryMode {
     NoPlan,
     /// Following the newest plan.
     Tracking,
-    /// The newest plan is older than `max_plan_age_s`: holding the last commanded position.
+    /// The newest plan is older than `max_plan_age_s`: holding the EE where it was then.
     Expired,
 }
 
@@ -193,8 +178,7 @@ pub struct TrajectoryGenerator {
     traj: EeTrajectory,
     mode: TrajectoryMode,
     has_hold: bool,
-    plan_state_time_s: f64,
-    filtered_solve_s: Option<f64>,
+    plan_t0_s: f64,
     plans_accepted: u64,
     rejected: RejectionCounts,
     /// The first rejection of each kind, to say what was wrong (no heap data: kept in the loop).
@@ -212,8 +196,7 @@ impl TrajectoryGenerator {
             traj: EeTrajectory::default(),
             mode: TrajectoryMode::NoPlan,
             has_hold: false,
-            plan_state_time_s: f64::NEG_INFINITY,
-            filtered_solve_s: None,
+            plan_t0_s: f64::NEG_INFINITY,
             plans_accepted: 0,
             rejected: [0; PlanError::KINDS.len()],
             first_rejected: Default::default(),
@@ -222,11 +205,6 @@ impl TrajectoryGenerator {
 
     pub fn mode(&self) -> TrajectoryMode {
         self.mode
-    }
-
-    /// Filtered solve time used for the knot shift, s (0 before the first plan).
-    pub fn filtered_solve_time_s(&self) -> f64 {
-        self.filtered_solve_s.unwrap_or(0.0)
     }
 
     /// Plans rejected, all reasons.
@@ -267,14 +245,6 @@ impl TrajectoryGenerator {
             return Err(e);
         }
         self.plans_accepted += 1;
-        let a = self.params.solve_time_filter;
-        let tau = match self.filtered_solve_s {
-            None => plan.solve_time_s,
-            Some(old) => (1.0 - a) * plan.solve_time_s + a * old,
-        };
-        self.filtered_solve_s = Some(tau);
-        let shift = if self.params.shift_by_solve_time { tau } else { 0.0 };
-
         let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
         if let Some(c) = current {
@@ -282,11 +252,11 @@ impl TrajectoryGenerator {
             // new plan's, first-order hold at `t_now_s`: the plan's first input is the one to apply
             // now. (Holding the old command's force here delays every plan's force by up to one
             // knot: with replans faster than the knot spacing the first input is never applied.)
-            let f = self.env_force(plan_force_at(plan, shift, t_now_s));
+            let f = self.env_force(plan_force_at(plan, t_now_s));
             let _ = self.traj.push(t_now_s, c.p.into(), c.v.into(), f); // empty: cannot fail
         }
         for (i, (x, u)) in plan.x.iter().zip(plan.u).enumerate() {
-            let t = plan.t_state_s + shift + i as f64 * plan.dt_s;
+            let t = plan.t0_s + i as f64 * plan.dt_s;
             if t <= t_now_s + self.params.min_knot_lead_s.max(MIN_KNOT_GAP_S) {
                 continue;
             }
@@ -298,45 +268,46 @@ impl TrajectoryGenerator {
             let (x, u) = (plan.x[plan.x.len() - 1], plan.u[plan.u.len() - 1]);
             let _ = self.traj.push(t_now_s, x.p_ee(), [0.0; 3], self.env_force(u));
         }
-        self.plan_state_time_s = plan.t_state_s;
+        self.plan_t0_s = plan.t0_s;
         self.mode = TrajectoryMode::Tracking;
         Ok(())
     }
 
-    /// Advances to `t_now_s`: checks the plan age and falls back to a hold when needed.
-    /// `p_ee_measured` is used only to latch the first hold before any plan has come.
-    pub fn update(&mut self, t_now_s: f64, p_ee_measured: [f64; 3]) -> &EeTrajectory {
+    /// Advances to `t_now_s` and gives the command of this tick. Checks the plan age and falls
+    /// back to a hold when needed: before the first plan, and when the plan expires, it holds
+    /// the EE where it is measured (`p_ee_measured`) with zero velocity and force, until a plan
+    /// comes.
+    pub fn update(&mut self, t_now_s: f64, p_ee_measured: [f64; 3]) -> EeSample {
         match self.mode {
             TrajectoryMode::NoPlan if !self.has_hold => {
                 self.traj = EeTrajectory::hold(t_now_s, p_ee_measured);
                 self.has_hold = true;
             }
-            TrajectoryMode::Tracking if t_now_s - self.plan_state_time_s > self.params.max_plan_age_s => {
-                let p = self.traj.evaluate(t_now_s).p;
-                self.traj = EeTrajectory::hold(t_now_s, p.into());
+            TrajectoryMode::Tracking if t_now_s - self.plan_t0_s > self.params.max_plan_age_s => {
+                self.traj = EeTrajectory::hold(t_now_s, p_ee_measured);
                 self.mode = TrajectoryMode::Expired;
             }
             _ => {}
         }
-        &self.traj
+        self.traj.evaluate(t_now_s)
     }
 
-    /// The command at `t_now_s` (call after [`update`](Self::update)).
-    pub fn sample(&self, t_now_s: f64) -> EeSample {
-        self.traj.evaluate(t_now_s)
+    /// The command at `t_s` as the trajectory stands (no expiry check; see [`update`](Self::update)).
+    pub fn sample(&self, t_s: f64) -> EeSample {
+        self.traj.evaluate(t_s)
     }
 
     /// The checks against now, the plan being followed and the limits.
     fn check_admission(&self, plan: &PlanView<'_>, t_now_s: f64) -> Result<(), PlanError> {
         let p = &self.params;
-        let age_s = t_now_s - plan.t_state_s;
+        let age_s = t_now_s - plan.t0_s;
         if -age_s > p.max_plan_lead_s {
             return Err(PlanError::FromTheFuture { lead_s: -age_s });
         }
         if age_s > p.max_plan_age_s {
             return Err(PlanError::TooOld { age_s });
         }
-        if self.mode != TrajectoryMode::NoPlan && plan.t_state_s <= self.plan_state_time_s {
+        if self.mode != TrajectoryMode::NoPlan && plan.t0_s <= self.plan_t0_s {
             return Err(PlanError::OutOfOrder);
         }
         for (knot, u) in plan.u.iter().enumerate() {
@@ -366,11 +337,11 @@ impl TrajectoryGenerator {
     }
 }
 
-/// The plan's force at `t_s` (first-order hold between its knots, knot `i` at
-/// `t_state + shift + i dt`; the end values outside).
-fn plan_force_at(plan: &PlanView<'_>, shift: f64, t_s: f64) -> [f64; 3] {
+/// The plan's force at `t_s` (first-order hold between its knots, knot `i` at `t0 + i dt`; the
+/// end values outside).
+fn plan_force_at(plan: &PlanView<'_>, t_s: f64) -> [f64; 3] {
     let n = plan.u.len();
-    let s = ((t_s - plan.t_state_s - shift) / plan.dt_s).clamp(0.0, (n - 1) as f64);
+    let s = ((t_s - plan.t0_s) / plan.dt_s).clamp(0.0, (n - 1) as f64);
     let i = (s.floor() as usize).min(n.saturating_sub(2));
     if n == 1 {
         return plan.u[0];
@@ -384,14 +355,11 @@ fn check_plan(plan: &PlanView<'_>) -> Result<(), PlanError> {
     if nx == 0 || nx != nu || nx >= MAX_KNOTS {
         return Err(PlanError::Shape { x: nx, u: nu, max: MAX_KNOTS - 1 });
     }
-    if !plan.t_state_s.is_finite() {
-        return Err(PlanError::NotFinite { field: "t_state_s" });
+    if !plan.t0_s.is_finite() {
+        return Err(PlanError::NotFinite { field: "t0_s" });
     }
     if !(plan.dt_s.is_finite() && plan.dt_s > 0.0) {
         return Err(PlanError::NotFinite { field: "dt_s" });
-    }
-    if !(plan.solve_time_s.is_finite() && plan.solve_time_s >= 0.0) {
-        return Err(PlanError::NotFinite { field: "solve_time_s" });
     }
     if !plan.x.iter().flatten().all(|v| v.is_finite()) {
         return Err(PlanError::NotFinite { field: "x" });
@@ -421,20 +389,19 @@ mod tests {
         (xs, vec![[0.0, 0.0, fz]; 5])
     }
 
+    /// C3 alone compensates its latency: the knots are where its stamp puts them, unshifted.
     #[test]
-    fn knot_times_are_shifted_by_the_filtered_solve_time() {
+    fn knot_times_are_the_plans_own() {
         let mut g = TrajectoryGenerator::new(TrajectoryParams { min_knot_lead_s: 0.0, ..Default::default() }).unwrap();
         let (x, u) = plan(0.5, 0.1, 10.0);
         g.update(1.0, [0.5, 0.0, 0.45]);
-        g.on_plan(&PlanView { t_state_s: 1.0, dt_s: 0.075, solve_time_s: 0.02, x: &x, u: &u }, 1.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 1.02, dt_s: 0.075, x: &x, u: &u }, 1.0).unwrap();
         let tr = g.trajectory();
-        // switch knot at t_now, then plan knots 0..4 shifted by 0.02 s.
+        // The switch knot at now, then plan knots 0..4 at t0 + i dt.
         assert_eq!(tr.n, 6);
+        assert_eq!(tr.t_s[0], 1.0);
         assert!((tr.t_s[1] - 1.02).abs() < 1e-12);
         assert!((tr.t_s[5] - (1.02 + 4.0 * 0.075)).abs() < 1e-12);
-        // Second plan: the filter moves 5 % of the way to the new solve time.
-        g.on_plan(&PlanView { t_state_s: 1.05, dt_s: 0.075, solve_time_s: 0.04, x: &x, u: &u }, 1.06).unwrap();
-        assert!((g.filtered_solve_time_s() - (0.05 * 0.04 + 0.95 * 0.02)).abs() < 1e-15);
     }
 
     /// Real time: C3 solves in 1 ms but stamps its first knot 19 ms ahead (the solve time it
@@ -445,19 +412,13 @@ mod tests {
     #[test]
     fn plans_that_arrive_before_their_first_knot_make_no_short_segments() {
         let peak_accel = |min_knot_lead_s: f64| {
-            let mut g = TrajectoryGenerator::new(TrajectoryParams {
-                shift_by_solve_time: false,
-                min_knot_lead_s,
-                ..Default::default()
-            })
-            .unwrap();
+            let mut g = TrajectoryGenerator::new(TrajectoryParams { min_knot_lead_s, ..Default::default() }).unwrap();
             g.update(0.0, [0.5, 0.0, 0.45]);
             let mut peak: f64 = 0.0;
             for k in 0..200 {
                 let now = 1e-3 * k as f64;
                 let (x, u) = plan(0.505 + 0.1 * (now + 0.019), 0.1, 0.0);
-                g.on_plan(&PlanView { t_state_s: now + 0.019, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, now)
-                    .unwrap();
+                g.on_plan(&PlanView { t0_s: now + 0.019, dt_s: 0.075, x: &x, u: &u }, now).unwrap();
                 peak = peak.max(g.sample(now).a.norm());
             }
             peak
@@ -472,12 +433,12 @@ mod tests {
         let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
         g.update(0.0, [0.5, 0.0, 0.45]);
         let (x, u) = plan(0.5, 0.2, 5.0);
-        g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 0.0, dt_s: 0.075, x: &x, u: &u }, 0.0).unwrap();
         let t_switch = 0.05;
         let before = g.sample(t_switch);
         // A new plan that disagrees by 2 cm and a different force.
         let (x2, u2) = plan(0.53, -0.1, 12.0);
-        g.on_plan(&PlanView { t_state_s: 0.04, dt_s: 0.075, solve_time_s: 0.0, x: &x2, u: &u2 }, t_switch).unwrap();
+        g.on_plan(&PlanView { t0_s: 0.04, dt_s: 0.075, x: &x2, u: &u2 }, t_switch).unwrap();
         let after = g.sample(t_switch);
         assert!((before.p - after.p).norm() < 1e-12, "position continuous");
         assert!((before.v - after.v).norm() < 1e-12, "velocity continuous");
@@ -507,8 +468,7 @@ mod tests {
             for (i, ui) in u.iter_mut().enumerate() {
                 ui[0] = if i == 0 { -10.0 } else { 0.0 };
             }
-            g.on_plan(&PlanView { t_state_s: t_state, dt_s: 0.075, solve_time_s: latency, x: &x, u: &u }, t_now)
-                .unwrap();
+            g.on_plan(&PlanView { t0_s: t_state + latency, dt_s: 0.075, x: &x, u: &u }, t_now).unwrap();
             let f = g.sample(t_now).f.x;
             assert!((f + 10.0).abs() < 1e-9, "replan {j}: force {f} at the switch, want u_0 = -10");
             // 10 ms later the hold has moved 10/75 of the way to knot 1.
@@ -522,7 +482,7 @@ mod tests {
         let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
         // Holding the EE alone: C3's u is m_ee g up; the EE pushes nothing on the environment.
         let (x, u) = plan(0.5, 0.0, 0.37 * 9.81);
-        g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 0.0, dt_s: 0.075, x: &x, u: &u }, 0.0).unwrap();
         for t in [0.0, 0.1, 0.3] {
             assert!(g.sample(t).f.norm() < 1e-12, "t {t}: {:?}", g.sample(t).f);
         }
@@ -537,39 +497,41 @@ mod tests {
         assert_eq!(g.mode(), TrajectoryMode::NoPlan);
         assert_eq!(g.sample(0.0).f.norm(), 0.0);
         let (x, u) = plan(0.55, 0.1, 13.0);
-        g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 0.0, dt_s: 0.075, x: &x, u: &u }, 0.0).unwrap();
         let limit = TrajectoryParams::default().max_plan_age_s;
         g.update(0.9 * limit, [0.0; 3]);
         assert_eq!(g.mode(), TrajectoryMode::Tracking);
-        let p_at_expiry = g.sample(limit + 0.01).p;
-        g.update(limit + 0.01, [0.0; 3]);
+        // The EE is measured 1 cm off the command at expiry: the hold is where the EE is.
+        let p_at_expiry = [0.57, 0.01, 0.45];
+        let p_hold = nalgebra::Vector3::from(p_at_expiry);
+        let first = g.update(limit + 0.01, p_at_expiry);
         assert_eq!(g.mode(), TrajectoryMode::Expired);
-        let held = g.sample(5.0);
-        assert!((held.p - p_at_expiry).norm() < 1e-12);
+        assert_eq!(first.p, p_hold);
+        let held = g.update(5.0, [0.0; 3]);
+        assert_eq!(held.p, p_hold, "the hold stays where it began");
         assert_eq!(held.f.norm() + held.v.norm(), 0.0, "hold has zero force and velocity");
-        g.on_plan(&PlanView { t_state_s: 5.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 5.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 5.0, dt_s: 0.075, x: &x, u: &u }, 5.0).unwrap();
         assert_eq!(g.mode(), TrajectoryMode::Tracking);
-        assert!((g.sample(5.0).p - p_at_expiry).norm() < 1e-12, "resumes from the hold without a jump");
+        assert_eq!(g.sample(5.0).p, p_hold, "resumes from the hold without a jump");
     }
 
     #[test]
     fn bad_plans_are_rejected_and_the_old_trajectory_kept() {
         let mut g = TrajectoryGenerator::new(TrajectoryParams::default()).unwrap();
         let (mut x, u) = plan(0.5, 0.1, 1.0);
-        g.on_plan(&PlanView { t_state_s: 0.0, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.0).unwrap();
+        g.on_plan(&PlanView { t0_s: 0.0, dt_s: 0.075, x: &x, u: &u }, 0.0).unwrap();
         let kept = *g.trajectory();
         x[2][11] = f64::NAN;
         assert_eq!(
-            g.on_plan(&PlanView { t_state_s: 0.1, dt_s: 0.075, solve_time_s: 0.0, x: &x, u: &u }, 0.1),
+            g.on_plan(&PlanView { t0_s: 0.1, dt_s: 0.075, x: &x, u: &u }, 0.1),
             Err(PlanError::NotFinite { field: "x" })
         );
         assert!(matches!(
-            g.on_plan(&PlanView { t_state_s: 0.1, dt_s: 0.075, solve_time_s: 0.0, x: &x[..3], u: &u }, 0.1),
+            g.on_plan(&PlanView { t0_s: 0.1, dt_s: 0.075, x: &x[..3], u: &u }, 0.1),
             Err(PlanError::Shape { .. })
         ));
         assert_eq!(g.plans_rejected(), 2);
         assert_eq!(*g.trajectory(), kept);
-        assert!(TrajectoryGenerator::new(TrajectoryParams { solve_time_filter: 1.0, ..Default::default() }).is_err());
         assert!(TrajectoryGenerator::new(TrajectoryParams { max_plan_age_s: f64::NAN, ..Default::default() }).is_err());
     }
 
@@ -582,7 +544,7 @@ mod tests {
         let mut g = TrajectoryGenerator::new(p).unwrap();
         let (x, u) = plan(0.5, 0.1, 10.0);
         fn view<'a>(t: f64, x: &'a [[f64; 19]], u: &'a [[f64; 3]]) -> PlanView<'a> {
-            PlanView { t_state_s: t, dt_s: 0.075, solve_time_s: 0.0, x, u }
+            PlanView { t0_s: t, dt_s: 0.075, x, u }
         }
         g.on_plan(&view(1.0, &x, &u), 1.0).unwrap();
         let kept = *g.trajectory();

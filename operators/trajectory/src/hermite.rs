@@ -1,17 +1,15 @@
-//! The EE reference the OSC tracks: a short, fixed-capacity sequence of knots `(t, p, v, f)` of
-//! EE position, velocity and force, as the trajectory operator produces them.
+//! The EE trajectory the setpoints are sampled from: a short, fixed-capacity sequence of knots
+//! `(t, p, v, f)` of EE position, velocity and force.
 //!
 //! Between two knots the position is the cubic Hermite curve matching position and velocity at
 //! both ends; velocity and acceleration are its exact derivatives; the force is linear. Before
-//! the first knot the first position and force are held with zero velocity and acceleration.
-//! After the last knot the trajectory has *expired*: the OSC then holds the EE pose it latched
-//! when entering hold, with zero force (see [`crate::Osc::tick`]).
+//! the first knot and after the last, the end position and force are held with zero velocity and
+//! acceleration (the generator decides when a plan has expired, not the curve).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-/// Capacity of an [`EeTrajectory`] (knots): a C3 horizon of up to 15 knots plus the switch knot;
-/// the same bound as the `palmflow/EeTrajectory/1` message.
+/// Capacity of an [`EeTrajectory`] (knots): a C3 horizon of up to 15 knots plus the switch knot.
 pub const EE_TRAJECTORY_MAX_KNOTS: usize = 16;
 
 /// Why a trajectory was rejected. `Copy` so that recording it never allocates.
@@ -27,16 +25,6 @@ pub enum TrajectoryError {
         found: usize,
         /// Capacity.
         max: usize,
-    },
-    /// Column lengths of a column-wise trajectory disagree.
-    #[error("EE trajectory column `{field}` has {found} entries, expected {expected} (3 per time)")]
-    Dimension {
-        /// The column.
-        field: &'static str,
-        /// Its expected length.
-        expected: usize,
-        /// Its length.
-        found: usize,
     },
     /// A value is NaN or infinite.
     #[error("EE trajectory knot {knot}: `{field}` is not finite; expected finite SI values")]
@@ -62,14 +50,13 @@ pub enum TrajectoryError {
 }
 
 /// An EE reference trajectory of up to [`EE_TRAJECTORY_MAX_KNOTS`] knots, stored inline (fixed
-/// size: copying it never allocates). Fields are public so that any producer (a message decoder,
-/// the trajectory operator) can fill it; the OSC validates it ([`EeTrajectory::validate`])
-/// before use. All vectors in world coordinates, SI units.
+/// size: copying it never allocates). Fields are public so that a test or a tool can fill it;
+/// [`EeTrajectory::validate`] checks it. All vectors in world coordinates, SI units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EeTrajectory {
     /// Number of valid knots (1..=[`EE_TRAJECTORY_MAX_KNOTS`]); the slots after it are ignored.
     pub n: usize,
-    /// Knot times, s, strictly increasing (the clock of the OSC tick's `t_s`).
+    /// Knot times, s, strictly increasing (the clock of the tick's `t_s`).
     pub t_s: [f64; EE_TRAJECTORY_MAX_KNOTS],
     /// EE positions `p_w_ee` (origin of the EE frame), m.
     pub p: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
@@ -134,27 +121,6 @@ impl EeTrajectory {
         self.f[i] = f;
         self.n += 1;
         Ok(())
-    }
-
-    /// A validated trajectory from columns (a message's layout): times `t_s` (n) and `p`, `v`,
-    /// `f` flattened knot by knot, 3 n each.
-    pub fn from_columns(t_s: &[f64], p: &[f64], v: &[f64], f: &[f64]) -> Result<Self, TrajectoryError> {
-        let n = t_s.len();
-        if n == 0 || n > EE_TRAJECTORY_MAX_KNOTS {
-            return Err(TrajectoryError::KnotCount { found: n, max: EE_TRAJECTORY_MAX_KNOTS });
-        }
-        for (field, col) in [("p", p), ("v", v), ("f", f)] {
-            if col.len() != 3 * n {
-                return Err(TrajectoryError::Dimension { field, expected: 3 * n, found: col.len() });
-            }
-        }
-        let mut tr = Self::default();
-        let xyz = |c: &[f64], i: usize| [c[3 * i], c[3 * i + 1], c[3 * i + 2]];
-        for (i, &t) in t_s.iter().enumerate() {
-            tr.push(t, xyz(p, i), xyz(v, i), xyz(f, i))?;
-        }
-        tr.validate()?;
-        Ok(tr)
     }
 
     /// A trajectory holding position `p` with force `f` over `[t0_s, t1_s]`.
@@ -288,12 +254,5 @@ mod tests {
             full.push(i as f64, [0.0; 3], [0.0; 3], [0.0; 3]).unwrap();
         }
         assert!(full.push(99.0, [0.0; 3], [0.0; 3], [0.0; 3]).is_err());
-        assert_eq!(
-            EeTrajectory::from_columns(&[0.0, 1.0], &[0.0; 6], &[0.0; 5], &[0.0; 6]),
-            Err(TrajectoryError::Dimension { field: "v", expected: 6, found: 5 })
-        );
-        let ok =
-            EeTrajectory::from_columns(&[0.0, 1.0], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], &[0.0; 6], &[0.0; 6]).unwrap();
-        assert_eq!(ok.p[1], [4.0, 5.0, 6.0]);
     }
 }

@@ -1,22 +1,14 @@
-//! The `trajectory` operator: C3 plans in, the EE trajectory for the OSC out (control loop).
+//! The `trajectory` operator (control loop): C3 plans in, the OSC's EE setpoint of every tick out.
 
-use crate::{EeTrajectory, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
-use palmflow_messages::{C3Plan, EE_TRAJECTORY_MAX_KNOTS, EeTrajectory as EeTrajectoryMsg, LcsParts, LcsState};
+use crate::{EeSample, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
 use palmflow_runtime::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
 };
 
-const _: () = assert!(crate::EE_TRAJECTORY_MAX_KNOTS == EE_TRAJECTORY_MAX_KNOTS);
-
 impl Params for TrajectoryParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.positive("max_plan_age_s", self.max_plan_age_s);
-        check.require(
-            (0.0..1.0).contains(&self.solve_time_filter),
-            "solve_time_filter",
-            "must be in [0, 1)",
-            self.solve_time_filter,
-        );
         check.positive("max_plan_lead_s", self.max_plan_lead_s);
         check.positive("max_force_n", self.max_force_n);
         if let Some(b) = &self.ee_box {
@@ -98,34 +90,31 @@ impl Holds {
     }
 }
 
-/// Ports: `plan` (C3Plan, optional) and `state` (LcsState) in; `ee_trajectory` out.
+/// Ports: `plan` (C3Plan, optional) and `state` (LcsState) in; `setpoint` (EeSetpoint, every
+/// tick that has a state) out.
 pub struct TrajectoryOp {
     generator: TrajectoryGenerator,
     plan: Input<C3Plan>,
     state: Input<LcsState>,
-    out: Output<EeTrajectoryMsg>,
+    out: Output<EeSetpoint>,
     seq: u64,
     ages: AgeHistogram,
     holds: Holds,
 }
 
-/// Writes an algorithm trajectory into the message; `t_ns`: its knot times as graph times.
-fn to_message(tr: &EeTrajectory, t_ns: &[u64; EE_TRAJECTORY_MAX_KNOTS], hold: bool, msg: &mut EeTrajectoryMsg) {
-    let n = tr.n;
-    msg.n_knots = n as u32;
-    msg.t_ns[..n].copy_from_slice(&t_ns[..n]);
-    for i in 0..n {
-        msg.p[i] = tr.p[i];
-        msg.v[i] = tr.v[i];
-        msg.f[i] = tr.f[i];
-    }
+/// Writes the command of this tick into the message.
+fn to_message(c: &EeSample, hold: bool, msg: &mut EeSetpoint) {
+    msg.p = c.p.into();
+    msg.v = c.v.into();
+    msg.a = c.a.into();
+    msg.f = c.f.into();
     msg.hold = hold;
 }
 
 impl Operator for TrajectoryOp {
     type Params = TrajectoryParams;
     const INPUTS: &'static [PortDecl] = &[input::<C3Plan>("plan").optional(), input::<LcsState>("state")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<EeTrajectoryMsg>("ee_trajectory")];
+    const OUTPUTS: &'static [PortDecl] = &[output::<EeSetpoint>("setpoint")];
 
     fn new(params: TrajectoryParams, setup: &mut Setup) -> Result<Self, OperatorError> {
         let generator = TrajectoryGenerator::new(params)
@@ -134,7 +123,7 @@ impl Operator for TrajectoryOp {
             generator,
             plan: setup.input("plan")?,
             state: setup.input("state")?,
-            out: setup.output("ee_trajectory")?,
+            out: setup.output("setpoint")?,
             seq: 0,
             ages: AgeHistogram::new(),
             holds: Holds::new(),
@@ -148,23 +137,20 @@ impl Operator for TrajectoryOp {
         let p_ee = state.x.p_ee();
         if let Some(plan) = io.read_fresh(&self.plan) {
             self.ages.add(now_ns.saturating_sub(plan.stamp_ns));
-            // C3 stamps knot 0 at `t_state + tau_bar` (its own filtered solve time, which its
-            // latency compensation also uses), so the knots are already shifted: no second shift.
-            let view =
-                PlanView { t_state_s: io.secs(plan.t0_ns), dt_s: plan.dt_s, solve_time_s: 0.0, x: &plan.x, u: &plan.u };
+            // C3 alone compensates its latency: it stamps knot 0 at `t_state + tau_bar` (its
+            // filtered solve time), so the knots are taken as they are.
+            let view = PlanView { t0_s: io.secs(plan.t0_ns), dt_s: plan.dt_s, x: &plan.x, u: &plan.u };
             // A rejected plan is counted by the generator; the previous trajectory stays.
             let _ = self.generator.on_plan(&view, now);
         }
-        let tr = *self.generator.update(now, p_ee);
+        let command = self.generator.update(now, p_ee);
         let hold = self.generator.mode() != TrajectoryMode::Tracking;
         self.holds.at(now, self.generator.mode() == TrajectoryMode::Expired);
         self.seq += 1;
-        let mut t_ns = [0; EE_TRAJECTORY_MAX_KNOTS];
-        t_ns.iter_mut().zip(&tr.t_s[..tr.n]).for_each(|(ns, &s)| *ns = io.ns_at(s));
         let msg = io.write(&self.out);
         msg.stamp_ns = now_ns;
         msg.seq = self.seq;
-        to_message(&tr, &t_ns, hold, msg);
+        to_message(&command, hold, msg);
         Ok(())
     }
 

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 
 use nalgebra::{Matrix6xX, Vector3};
 use palmflow_model::{Data, FrameId, Model, ReferenceFrame, aba, forward_kinematics};
-use palmflow_osc::{JointState, NV};
+use palmflow_osc::{EeReference, JointState, NV};
+use palmflow_trajectory::EeTrajectory;
 
 /// Franka initial configuration of the paper's authors (dairlib `q_init_franka`).
 pub const Q_INIT: [f64; NV] = [-1.3, 1.6, 1.6, -2.1, 1.57, 1.62, -0.81];
@@ -51,6 +52,13 @@ impl AbaPlant {
         forward_kinematics(&self.model, &mut self.data, &s.q, &s.v).unwrap().frame_position(self.ee)
     }
 
+    /// EE linear velocity (world), m/s.
+    pub fn v_w_ee(&mut self) -> Vector3<f64> {
+        let s = self.state;
+        let kin = forward_kinematics(&self.model, &mut self.data, &s.q, &s.v).unwrap();
+        kin.frame_velocity(self.ee, ReferenceFrame::LocalWorldAligned).fixed_rows::<3>(0).into_owned()
+    }
+
     /// EE rotation angle away from flat, rad.
     pub fn tilt_rad(&mut self) -> f64 {
         let s = self.state;
@@ -74,4 +82,10 @@ impl AbaPlant {
             self.state.q[i] += dt_s * self.state.v[i];
         }
     }
+}
+
+/// The reference of `tr` at `t`, sampled as the trajectory operator samples its curve each tick.
+pub fn at(tr: &EeTrajectory, t: f64) -> EeReference {
+    let s = tr.evaluate(t);
+    EeReference { p: s.p.into(), v: s.v.into(), a: s.a.into(), f: s.f.into(), hold: false }
 }
