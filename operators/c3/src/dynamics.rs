@@ -27,8 +27,10 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use crate::plant::PlantModel;
 use crate::scene::GRAVITY;
 
-/// State dimension.
-pub const NX: usize = 19;
+use palmflow_messages::lcs;
+
+/// State dimension (the layout is the messages crate's, [`lcs`]: written once).
+pub const NX: usize = lcs::NX;
 /// Configuration dimension.
 pub const NQ: usize = 10;
 /// Velocity dimension.
@@ -36,17 +38,17 @@ pub const NV: usize = 9;
 /// Input dimension.
 pub const NU: usize = 3;
 /// Index of `p_w_ee` in `x`.
-pub const I_P_EE: usize = 0;
+pub const I_P_EE: usize = lcs::P_EE.start;
 /// Index of `q_w_tray` (w x y z) in `x`.
-pub const I_Q_TRAY: usize = 3;
+pub const I_Q_TRAY: usize = lcs::Q_TRAY.start;
 /// Index of `p_w_tray` in `x`.
-pub const I_P_TRAY: usize = 7;
+pub const I_P_TRAY: usize = lcs::P_TRAY.start;
 /// Index of `v_w_ee` in `x`.
-pub const I_V_EE: usize = 10;
+pub const I_V_EE: usize = lcs::V_EE.start;
 /// Index of `w_w_tray` in `x`.
-pub const I_W_TRAY: usize = 13;
+pub const I_W_TRAY: usize = lcs::W_TRAY.start;
 /// Index of `v_w_tray` in `x`.
-pub const I_V_TRAY: usize = 16;
+pub const I_V_TRAY: usize = lcs::V_TRAY.start;
 
 pub type StateVec = SVector<f64, NX>;
 /// `d f / d [q, v, u]`: 9 x 22.
