@@ -12,11 +12,13 @@ use palmflow_messages::LoopDiagnostics;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
 
-use crate::exec::{Erased, LoopTiming, Member, OutPort, Promises, RunCtx, Signal, Trigger, TriggerSrc, Unit};
+use crate::edge::{Edge, Erased, Signal};
+use crate::exec::{LoopTiming, Member, OutPort, Promises, RunCtx, Trigger, TriggerSrc, Unit};
 use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
+pub use crate::summary::UnitSummary;
 use crate::transport::{self, LoopSender, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
 
 /// Launch failures.
@@ -105,38 +107,6 @@ pub struct LaunchReport {
     pub wall_s: f64,
 }
 
-/// Summary of one unit.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct UnitSummary {
-    /// Name.
-    pub name: String,
-    /// Samples dropped from full input queues (realtime only).
-    pub overflowed: u64,
-    /// Loop cycles.
-    pub cycles: Option<u64>,
-    /// Loop deadline misses.
-    pub deadline_misses: Option<u64>,
-    /// Longest loop cycle, ns.
-    pub max_cycle_ns: Option<u64>,
-    /// When the longest cycle began, s since the run's start.
-    pub max_cycle_at_s: Option<f64>,
-    /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
-    pub rt_priority: Option<u8>,
-    /// Per output stream: samples this loop did not hand to a consumer in another thread (or
-    /// the recorder) whose queue stayed locked (realtime loops never wait on one). Only streams
-    /// with drops.
-    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
-    pub busy_dropped: BTreeMap<String, u64>,
-    /// Input reads of a realtime loop that found the queue locked by its producer (the loop
-    /// went on with the previous sample and took the new one next cycle).
-    #[serde(skip_serializing_if = "is_zero")]
-    pub busy_reads: u64,
-}
-
-fn is_zero(n: &u64) -> bool {
-    *n == 0
-}
-
 struct UnitPlan {
     name: String,
     members: Vec<usize>,
@@ -212,7 +182,7 @@ struct RemoteInput {
     /// The operator that produces the stream.
     producer: String,
     erased: Erased,
-    targets: Vec<(Arc<dyn crate::exec::Edge>, Arc<Signal>)>,
+    targets: Vec<(Arc<dyn Edge>, Arc<Signal>)>,
 }
 
 /// Builds the process for `opts.machine` (operators are constructed here: `new` runs).
@@ -302,7 +272,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
                        units: &mut Vec<Unit>,
                        producer_op: usize,
                        port: &str,
-                       edge: Arc<dyn crate::exec::Edge>,
+                       edge: Arc<dyn Edge>,
                        consumer_gu: usize,
                        erased: Erased| {
         let sig = signals[consumer_gu].clone();

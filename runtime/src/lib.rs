@@ -20,6 +20,20 @@
 //!   streams that leave the process go over Zenoh on `<graph>/<operator>/<port>` with the
 //!   `palmflow-messages` codec (type name + schema hash header, bincode payload).
 //!
+//! # Layers
+//!
+//! Each module imports only the ones below it (no cycles):
+//!
+//! | layer | modules |
+//! |---|---|
+//! | bottom | `edge` (erased message ops, queues, slots, wake-ups), `summary` (what a unit reports), [`node`] (YAML with locations), [`rt`] (OS real time) |
+//! | operator API | `operator` ([`Operator`], ports, [`Io`], [`Setup`], [`RunEnd`]), `registry` ([`Registry`]) |
+//! | graph | [`graph`] (parse, resolve, check) |
+//! | execution | [`exec`] (units, loops, the lockstep promises), [`record`] (MCAP) |
+//! | transport | [`transport`] (Zenoh sessions, QoS, liveliness, producers, the loop's sender thread) |
+//! | launch | [`launch`] (wires a graph onto units and transport, runs it) |
+//! | tools | [`monitor`], [`mermaid`], [`bench`], [`cli`] (the commands the binary dispatches to) |
+//!
 //! # An operator
 //!
 //! A thin adapter over a library struct (here a gain), about 30 lines:
@@ -79,6 +93,7 @@
 
 pub mod bench;
 pub mod cli;
+mod edge;
 pub mod exec;
 pub mod graph;
 pub mod launch;
@@ -89,6 +104,7 @@ mod operator;
 pub mod record;
 mod registry;
 pub mod rt;
+mod summary;
 #[doc(hidden)]
 pub mod toy;
 pub mod transport;

@@ -1,10 +1,12 @@
 //! The operator API: ports, parameters, lifecycle hooks.
 
-use std::any::Any;
 use std::marker::PhantomData;
 use std::time::Duration;
 
 use palmflow_messages::{Message, MessageType};
+
+pub use crate::edge::SampleMeta;
+pub(crate) use crate::edge::{InSlot, OutSlot};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -31,7 +33,7 @@ pub struct PortDecl {
     pub mode: InputMode,
     /// A required input must be wired (inputs only).
     pub required: bool,
-    pub(crate) erased: crate::exec::Erased,
+    pub(crate) erased: crate::edge::Erased,
 }
 
 impl std::fmt::Debug for PortDecl {
@@ -52,7 +54,7 @@ pub const fn input<M: Message>(name: &'static str) -> PortDecl {
         ty: MessageType::of::<M>(),
         mode: InputMode::Latest,
         required: true,
-        erased: crate::exec::Erased::of::<M>(),
+        erased: crate::edge::Erased::of::<M>(),
     }
 }
 
@@ -63,7 +65,7 @@ pub const fn output<M: Message>(name: &'static str) -> PortDecl {
         ty: MessageType::of::<M>(),
         mode: InputMode::Latest,
         required: false,
-        erased: crate::exec::Erased::of::<M>(),
+        erased: crate::edge::Erased::of::<M>(),
     }
 }
 
@@ -241,7 +243,7 @@ pub struct RunEnd<'a> {
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// The units (loops and single operators) of this process.
-    pub units: &'a [crate::launch::UnitSummary],
+    pub units: &'a [crate::summary::UnitSummary],
     /// The first error that ended the run, if any.
     pub error: Option<&'a str>,
 }
@@ -371,27 +373,6 @@ impl Setup {
     pub fn clock_source(&mut self, step: Duration) {
         self.clock_step_ns = Some((step.as_nanos() as u64).max(1));
     }
-}
-
-/// Metadata of the value held by an input slot.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct SampleMeta {
-    /// Publication counter of the stream.
-    pub seq: u64,
-    /// Time at which it became visible (publication time + modelled latency), ns.
-    pub stamp_ns: u64,
-}
-
-pub(crate) struct InSlot {
-    pub(crate) value: Box<dyn Any + Send>,
-    pub(crate) meta: SampleMeta,
-    pub(crate) has: bool,
-    pub(crate) fresh: bool,
-}
-
-pub(crate) struct OutSlot {
-    pub(crate) value: Box<dyn Any + Send>,
-    pub(crate) dirty: bool,
 }
 
 /// The value of an input at this tick.

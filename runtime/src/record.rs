@@ -17,8 +17,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use crate::exec::{Edge, Erased};
-use crate::operator::{InSlot, SampleMeta};
+use crate::edge::{Edge, Erased};
+use crate::edge::{InSlot, SampleMeta};
 
 /// Samples a realtime stream's recorder queue holds before it drops the oldest (4 s at 1 kHz).
 pub const REALTIME_QUEUE: usize = 4096;

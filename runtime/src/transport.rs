@@ -165,13 +165,13 @@ struct Mailbox {
 /// grown to its sample size the hand-off copies without allocating.
 pub(crate) struct LoopSender {
     streams: Vec<(Arc<Mailbox>, ZenohSink, Vec<u8>)>,
-    signal: Arc<crate::exec::Signal>,
+    signal: Arc<crate::edge::Signal>,
 }
 
 /// The loop's end of one stream of a [`LoopSender`].
 pub(crate) struct HandOffSink {
     mailbox: Arc<Mailbox>,
-    signal: Arc<crate::exec::Signal>,
+    signal: Arc<crate::edge::Signal>,
     matching: Arc<AtomicBool>,
     always: bool,
     spare: Vec<u8>,
@@ -179,7 +179,7 @@ pub(crate) struct HandOffSink {
 
 impl LoopSender {
     pub(crate) fn new() -> LoopSender {
-        LoopSender { streams: Vec::new(), signal: Arc::new(crate::exec::Signal::default()) }
+        LoopSender { streams: Vec::new(), signal: Arc::new(crate::edge::Signal::default()) }
     }
 
     /// Routes a publisher through this sender; the returned sink goes on the loop's port.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use palmflow_messages::JointState;
 
-use crate::exec::{Erased, Signal};
+use crate::edge::{Erased, Signal};
 use crate::operator::{InSlot, SampleMeta};
 
 /// p50 / p99 / max of samples, µs.
