@@ -3,13 +3,12 @@
 //! process with an error that names the machine and the operator, within the graph's lease
 //! (2 s), instead of waiting forever or running on without plans.
 
-use std::path::PathBuf;
+mod support;
+
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use support::{free_port, root};
 
 fn launch(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_palmflow"))
@@ -20,10 +19,6 @@ fn launch(args: &[&str]) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
 fn mpc_lost_ends_the_robot(signal: &str) {
