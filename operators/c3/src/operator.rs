@@ -173,6 +173,7 @@ impl Operator for C3Op {
         }
         msg.n_lambda = m as u32;
         msg.solve_time_s = solve_time_s;
+        // ADMM runs exactly admm_iterations (no early stop), so this is the count that ran.
         msg.iterations = self.c3.params().admm_iterations as u32;
         msg.status = status;
         Ok(())
