@@ -91,9 +91,16 @@ pub struct OscOp {
     seq: u64,
 }
 
-/// The OSC's reference of a setpoint message (its one converter; the OSC judges the values).
-fn reference(msg: &EeSetpoint) -> EeReference {
-    EeReference { p: msg.p, v: msg.v, a: msg.a, f: msg.f, hold: msg.hold }
+/// The OSC's reference of a setpoint message (its one converter; the OSC judges the values),
+/// if the setpoint is at most `timeout_ns` older than `now_ns`; a stale one is not tracked.
+fn fresh_reference(msg: &EeSetpoint, now_ns: u64, timeout_ns: u64) -> Option<EeReference> {
+    (now_ns.saturating_sub(msg.stamp_ns) <= timeout_ns).then(|| EeReference {
+        p: msg.p,
+        v: msg.v,
+        a: msg.a,
+        f: msg.f,
+        hold: msg.hold,
+    })
 }
 
 impl Operator for OscOp {
@@ -140,11 +147,7 @@ impl Operator for OscOp {
         let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
         let (state, stamp) = (JointState { q: js.q, v: js.v }, js.stamp_ns);
         let now_ns = io.now_ns();
-        let timeout_ns = self.timeout_ns;
-        let r = io
-            .read(&self.setpoint)
-            .filter(|s| now_ns.saturating_sub(s.stamp_ns) <= timeout_ns)
-            .map(|s| reference(s.value));
+        let r = io.read(&self.setpoint).and_then(|s| fresh_reference(s.value, now_ns, self.timeout_ns));
         let reached = io.read(&self.task).map_or(0, |s| s.reached_ns.iter().filter(|r| r.is_some()).count() as u32);
         self.active = scheduled(&self.after_targets, reached);
         let out = *self.oscs[self.active].tick(&state, r.as_ref());
@@ -173,7 +176,23 @@ impl Operator for OscOp {
 
 #[cfg(test)]
 mod tests {
-    use super::scheduled;
+    use super::{EeSetpoint, fresh_reference, scheduled};
+
+    /// A setpoint up to the timeout old is tracked with its values; an older one is not.
+    #[test]
+    fn a_stale_setpoint_is_not_tracked() {
+        let sp = EeSetpoint {
+            stamp_ns: 1_000_000,
+            p: [0.5, 0.0, 0.45],
+            f: [0.0, 0.0, 9.81],
+            hold: true,
+            ..Default::default()
+        };
+        let r = fresh_reference(&sp, 1_000_000, 5_000_000).expect("same tick");
+        assert_eq!((r.p, r.f, r.hold), (sp.p, sp.f, true));
+        assert!(fresh_reference(&sp, 6_000_000, 5_000_000).is_some(), "exactly the timeout old");
+        assert!(fresh_reference(&sp, 6_000_001, 5_000_000).is_none(), "older than the timeout");
+    }
 
     #[test]
     fn the_schedule_picks_the_controller_of_the_targets_reached() {
