@@ -94,7 +94,7 @@ pub struct OscOp {
 /// The OSC's reference of a setpoint message (its one converter; the OSC judges the values),
 /// if the setpoint is at most `timeout_ns` older than `now_ns`; a stale one is not tracked.
 fn fresh_reference(msg: &EeSetpoint, now_ns: u64, timeout_ns: u64) -> Option<EeReference> {
-    (now_ns.saturating_sub(msg.stamp_ns) <= timeout_ns).then(|| EeReference {
+    (now_ns.saturating_sub(msg.stamp_ns) <= timeout_ns).then_some(EeReference {
         p: msg.p,
         v: msg.v,
         a: msg.a,
