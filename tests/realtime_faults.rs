@@ -197,6 +197,10 @@ fn link_cut(net: u8, cut: Duration) {
     assert!(hold[1] > back_s - 0.05, "no plan came while the link was down: {hold:?}");
     println!("hold {:.3} s after the cut, resume {:.3} s after the link came back", hold[0] - cut_s, hold[1] - back_s);
     assert!(hold[1] < back_s + 6.0, "resumed {:.2} s after the link came back", hold[1] - back_s);
+    // The simulator stands where the robot's own clock would: it runs at the loop's SCHED_FIFO
+    // priority (where the process may), so the monitors cannot slow the 1 kHz down.
+    let sim = s["units"].as_array().unwrap().iter().find(|u| u["name"] == "sim").expect("the sim unit").clone();
+    assert_eq!(sim["rt_priority"], support::control(&s)["rt_priority"], "{sim}");
     check_success(status.success(), &log, &s, 0.005);
     check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
@@ -248,7 +252,8 @@ fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
     let r = &s["operators"]["report"];
     println!("20 ms each way: {t}; success {}; {r}", r["success"]);
     assert!((40.0..80.0).contains(&age), "plan age p50 {age} ms with a 40 ms round trip");
-    assert!(t["plans_accepted"].as_u64().unwrap() > 1000 && t["plans_rejected"]["too_old"] == 0, "{t}");
+    // Followed while the run lasts (with 20 ms each way some runs lose the tray within 1 s).
+    assert!(t["plans_accepted"].as_u64().unwrap() > 100 && t["plans_rejected"]["too_old"] == 0, "{t}");
     assert!(status.success() || log.contains("the task failed"), "{log}");
     check_loop(&s, 0.005, MAX_CYCLE_MS);
 
@@ -319,6 +324,10 @@ fn a_slow_subscriber_and_monitors_do_not_stall_the_loop() {
     );
     assert!(seen.load(Ordering::Relaxed) > 10, "the slow subscriber got samples");
     assert!(std::fs::metadata(&rec).map(|m| m.len()).unwrap_or(0) > 10_000, "the recording has the streams");
+    // The simulator stands where the robot's own clock would: it runs at the loop's SCHED_FIFO
+    // priority (where the process may), so the monitors cannot slow the 1 kHz down.
+    let sim = s["units"].as_array().unwrap().iter().find(|u| u["name"] == "sim").expect("the sim unit").clone();
+    assert_eq!(sim["rt_priority"], support::control(&s)["rt_priority"], "{sim}");
     check_success(status.success(), &log, &s, 0.005);
     check_loop(&s, 0.005, MAX_CYCLE_MS);
 }

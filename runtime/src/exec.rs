@@ -216,10 +216,6 @@ impl std::fmt::Debug for TriggerSrc {
 /// Loop timing, published on `<graph>/<loop>/diagnostics`.
 pub(crate) struct LoopTiming {
     pub(crate) deadline_ns: u64,
-    /// Requested SCHED_FIFO priority of the loop thread.
-    pub(crate) rt_priority: Option<u8>,
-    /// The priority the thread got (None: default scheduler).
-    pub(crate) rt_applied: Option<u8>,
     pub(crate) diag: LoopDiagnostics,
     pub(crate) port: OutPort,
     pub(crate) last_publish: Instant,
@@ -239,6 +235,12 @@ pub(crate) struct Unit {
     pub(crate) trigger_units: Vec<usize>,
     pub(crate) signal: Arc<Signal>,
     pub(crate) timing: Option<LoopTiming>,
+    /// Requested SCHED_FIFO priority of the unit's thread: a loop's `rt_priority`, and in
+    /// realtime the clock source's (the simulator stands where the robot's own 1 kHz clock
+    /// would, so it gets the loops' priority: a busy machine must not slow the robot down).
+    pub(crate) rt_priority: Option<u8>,
+    /// The priority the thread got (None: default scheduler).
+    pub(crate) rt_applied: Option<u8>,
 }
 
 /// Shared run settings.
@@ -383,16 +385,14 @@ impl Unit {
     /// their end-of-run [`crate::Operator::report`]).
     pub(crate) fn run(mut self, ctx: &RunCtx) -> UnitEnd {
         self.signal.register_waiter();
-        if let Some(t) = self.timing.as_mut()
-            && let Some(p) = t.rt_priority
-        {
+        if let Some(p) = self.rt_priority {
             if !ctx.lockstep {
                 crate::rt::prefault_stack(256 * 1024);
             }
             match crate::rt::set_current_thread_fifo(p) {
-                Ok(()) => t.rt_applied = Some(p),
+                Ok(()) => self.rt_applied = Some(p),
                 Err(e) => tracing::warn!(
-                    "loop `{}`: cannot run at SCHED_FIFO priority {p} ({e}); it runs at the default priority. Allow it with CAP_SYS_NICE, `ulimit -r {p}`, or an `rtprio` line in /etc/security/limits.conf",
+                    "`{}`: cannot run at SCHED_FIFO priority {p} ({e}); it runs at the default priority. Allow it with CAP_SYS_NICE, `ulimit -r {p}`, or an `rtprio` line in /etc/security/limits.conf",
                     self.name
                 ),
             }
@@ -422,7 +422,7 @@ impl Unit {
             deadline_misses: diag.map(|d| d.deadline_misses),
             max_cycle_ns: diag.map(|d| d.max_cycle_ns),
             max_cycle_at_s: self.timing.as_ref().map(|t| t.max_at_ns.saturating_sub(ctx.origin_ns) as f64 * 1e-9),
-            rt_priority: self.timing.as_ref().and_then(|t| t.rt_applied),
+            rt_priority: self.rt_applied,
             busy_dropped: self
                 .members
                 .iter()

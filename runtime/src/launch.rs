@@ -258,6 +258,8 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             trigger_units: Vec::new(),
             signal: signals[gu].clone(),
             timing: None,
+            rt_priority: None,
+            rt_applied: None,
         });
     }
 
@@ -310,6 +312,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     }
 
     // 3. triggers, latency, loop timing
+    let loops_rt = units.iter().filter_map(|u| plans[u.id].loop_idx).filter_map(|li| graph.loops[li].rt_priority).max();
     for lu in 0..units.len() {
         let gu = units[lu].id;
         let plan = &plans[gu];
@@ -333,10 +336,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             for m in units[lu].members.iter_mut() {
                 m.outs.iter_mut().for_each(|o| o.nonblocking = !lockstep);
             }
+            units[lu].rt_priority = lp.rt_priority;
             units[lu].timing = Some(LoopTiming {
                 deadline_ns: lp.deadline_ns.unwrap_or(0),
-                rt_priority: lp.rt_priority,
-                rt_applied: None,
                 diag: LoopDiagnostics { deadline_ns: lp.deadline_ns.unwrap_or(0), ..Default::default() },
                 port,
                 last_publish: Instant::now(),
@@ -349,6 +351,9 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             units[lu].latency_ns = if lockstep { setup.latency_ns } else { 0 };
             if let Some(step) = setup.clock_step_ns {
                 units[lu].trigger = Trigger::Clock(step);
+                if !lockstep {
+                    units[lu].rt_priority = loops_rt;
+                }
             } else if let Some(period) = setup.period_ns {
                 units[lu].trigger = Trigger::Period(period);
                 if lockstep {
@@ -790,7 +795,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
         }
     }
     if !prep.lockstep
-        && prep.units.iter().any(|u| u.timing.as_ref().is_some_and(|t| t.rt_priority.is_some()))
+        && prep.units.iter().any(|u| u.rt_priority.is_some())
         && let Err(e) = crate::rt::lock_memory()
     {
         tracing::warn!(
@@ -828,7 +833,7 @@ pub fn run(mut prep: Prepared, opts: &LaunchOptions) -> Result<LaunchReport, Lau
             sender_threads.push(
                 s.spawn(
                     &unit.name,
-                    unit.timing.as_ref().and_then(|t| t.rt_priority).map(|p| p.saturating_sub(1).max(1)),
+                    unit.timing.as_ref().and(unit.rt_priority).map(|p| p.saturating_sub(1).max(1)),
                     senders_stop.clone(),
                 )
                 .map_err(|e| LaunchError::Plan(format!("cannot spawn a thread: {e}")))?,

@@ -18,7 +18,8 @@ pub struct UnitSummary {
     pub max_cycle_ns: Option<u64>,
     /// When the longest cycle began, s since the run's start.
     pub max_cycle_at_s: Option<f64>,
-    /// SCHED_FIFO priority the loop thread ran at (None: default scheduler).
+    /// SCHED_FIFO priority the unit's thread ran at: a loop's, and in realtime the clock source's
+    /// (None: default scheduler).
     pub rt_priority: Option<u8>,
     /// Per output stream: samples this loop did not hand to a consumer in another thread (or
     /// the recorder) whose queue stayed locked (realtime loops never wait on one). Only streams
