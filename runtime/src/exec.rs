@@ -18,9 +18,9 @@ use std::time::{Duration, Instant};
 
 use palmflow_messages::{LoopDiagnostics, WireMeta};
 
-use crate::edge::{Edge, Erased, InSlot, OutSlot, SampleMeta, Signal};
+use crate::UnitSummary;
+use crate::edge::{Edge, Erased, InSlot, SampleMeta, Signal};
 use crate::operator::{DynOperator, InputMode, Io, OperatorError};
-use crate::summary::UnitSummary;
 
 /// Promises of every unit of the graph (local ones computed here, remote ones received).
 pub(crate) struct Promises {
@@ -158,22 +158,7 @@ impl Member {
         outputs: &[crate::PortDecl],
         graph: &str,
     ) -> Member {
-        let io = Io {
-            now_ns: 0,
-            origin_ns: 0,
-            inputs: inputs
-                .iter()
-                .map(|p| InSlot {
-                    value: (p.erased.new_value)(),
-                    meta: SampleMeta::default(),
-                    has: false,
-                    fresh: false,
-                })
-                .collect(),
-            outputs: outputs.iter().map(|p| OutSlot { value: (p.erased.new_value)(), dirty: false }).collect(),
-            finished: false,
-            operator: name.into(),
-        };
+        let io = Io::new(name, inputs, outputs);
         Member {
             op,
             io,

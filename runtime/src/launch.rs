@@ -12,13 +12,13 @@ use palmflow_messages::LoopDiagnostics;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
 
+pub use crate::UnitSummary;
 use crate::edge::{Edge, Erased, Signal};
 use crate::exec::{LoopTiming, Member, OutPort, Promises, RunCtx, Trigger, TriggerSrc, Unit};
 use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
-pub use crate::summary::UnitSummary;
 use crate::transport::{self, LoopSender, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
 
 /// Launch failures.

@@ -36,49 +36,13 @@
 //!
 //! # An operator
 //!
-//! A thin adapter over a library struct (here a gain), about 30 lines:
+//! Operator kinds are written against `palmflow-api` (re-exported here), which has the trait,
+//! the ports, the parameters, [`Io`] and a bench to tick one operator in tests; a [`Registry`]
+//! built by the binary maps kind names to kinds:
 //!
-//! ```
-//! use palmflow_messages::{JointState, JointTorque};
-//! use palmflow_runtime::{input, output, Input, Io, Operator, OperatorError, Output, ParamCheck,
-//!     Params, PortDecl, Registry, Setup};
-//!
-//! #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-//! #[serde(deny_unknown_fields, default)]
-//! pub struct DampingParams {
-//!     /// Damping gain, N m s/rad (default 2).
-//!     pub kd: f64,
-//! }
-//! impl Default for DampingParams {
-//!     fn default() -> Self { DampingParams { kd: 2.0 } }
-//! }
-//! impl Params for DampingParams {
-//!     fn validate(&self, check: &mut ParamCheck) { check.non_negative("kd", self.kd); }
-//! }
-//!
-//! pub struct Damping { kd: f64, state: Input<JointState>, torque: Output<JointTorque> }
-//!
-//! impl Operator for Damping {
-//!     type Params = DampingParams;
-//!     const INPUTS: &'static [PortDecl] = &[input::<JointState>("state")];
-//!     const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque")];
-//!
-//!     fn new(p: DampingParams, setup: &mut Setup) -> Result<Self, OperatorError> {
-//!         Ok(Damping { kd: p.kd, state: setup.input("state")?, torque: setup.output("torque")? })
-//!     }
-//!     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-//!         let Some(state) = io.read(&self.state) else { return Ok(()) };
-//!         let (v, stamp, seq) = (state.v, state.stamp_ns, state.seq);
-//!         let out = io.write(&self.torque);
-//!         out.stamp_ns = stamp;
-//!         out.seq = seq;
-//!         for (t, v) in out.tau.iter_mut().zip(v) { *t = -self.kd * v; }
-//!         Ok(())
-//!     }
-//! }
-//!
-//! let mut registry = Registry::new();
-//! registry.add::<Damping>("damping");
+//! ```ignore
+//! let mut registry = palmflow_runtime::Registry::new();
+//! registry.add::<Damping>("damping"); // the example of palmflow_api's docs
 //! ```
 
 // Style lints left for a later pass (nested `if`s read better than let-chains here; erased
@@ -93,25 +57,25 @@
 
 pub mod bench;
 pub mod cli;
-mod edge;
 pub mod exec;
 pub mod graph;
 pub mod launch;
 pub mod mermaid;
 pub mod monitor;
 pub mod node;
-mod operator;
 pub mod record;
 mod registry;
 pub mod rt;
-mod summary;
 #[doc(hidden)]
 pub mod toy;
 pub mod transport;
 
 pub use graph::{ClockMode, Graph, Overrides, load_file};
-pub use operator::{
-    In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params, PortDecl,
-    RunEnd, SampleMeta, Setup, input, output,
+// The operator API lives in its own crate (no transport in an operator's dependencies); the
+// runtime's modules name its parts by the paths they had here.
+pub use palmflow_api::{
+    In, Input, InputMode, Io, NoParams, Operator, OperatorBench, OperatorError, Output, ParamCheck, ParamIssue, Params,
+    PortDecl, RunEnd, SampleMeta, Setup, UnitSummary, input, output,
 };
+pub(crate) use palmflow_api::{edge, operator};
 pub use registry::{KindSpec, Registry};

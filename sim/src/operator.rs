@@ -19,11 +19,11 @@ use crate::camera::{CameraParams, CameraRig};
 use crate::push::{Push, PushTrigger};
 use crate::scene::{Payload, TrayEdit};
 use crate::{NV, Sim};
+use palmflow_api::{
+    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
+};
 use palmflow_messages::{
     Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimContact, SimGroundTruth, TaskStatus, TrayPose,
-};
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
 };
 use serde::{Deserialize, Serialize};
 

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use palmflow_runtime::{ParamCheck, Params};
+use palmflow_api::{ParamCheck, Params};
 use palmflow_sim::operator::SimOpParams;
 use palmflow_sim::scene::load_payloads;
 use palmflow_sim::{Payload, Push};

@@ -4,10 +4,8 @@ use std::time::{Duration, Instant};
 
 use crate::qp::QpStatus;
 use crate::{C3Controller, C3Params, PlantModel, Scene, SolveStatus, TrayInertia};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{C3Diagnostics, C3Plan, LcsParts, LcsState, SolveStatus as PlanStatus, Target};
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 use serde::{Deserialize, Serialize};
 
 /// Where the solve time used for latency compensation comes from.

@@ -6,10 +6,8 @@
 //! result to the simulator. (The `libfranka` backend, for the real robot, is not built yet.)
 
 use crate::{FrankaLimits, Limiter, NJ};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{FrankaStatus, JointState, JointTorque};
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 use serde::{Deserialize, Serialize};
 
 /// Which robot the operator talks to (the `libfranka` backend for the real robot is not built

@@ -1,13 +1,11 @@
 //! The `osc` operator (control loop): joint state and the EE setpoint in, joint torques out.
 
 use crate::{EeReference, JointState, Osc, OscParams, OscStatus, ReferenceMode};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{
     EeSetpoint, JointState as JointStateMsg, JointTorque, OscDiagnostics, SolveStatus, TaskStatus,
 };
 use palmflow_model::Model;
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the `osc` operator.

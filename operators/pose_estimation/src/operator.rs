@@ -4,10 +4,8 @@
 use std::time::Duration;
 
 use crate::{MocapPose, MonoImageView, PoseEstimator, PoseEstimatorParams};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{Image, TrayPose};
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the `pose_estimation` operator.

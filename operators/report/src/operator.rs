@@ -11,8 +11,8 @@
 
 use std::path::Path;
 
+use palmflow_api::{Input, Io, Operator, OperatorError, PortDecl, RunEnd, Setup, input};
 use palmflow_messages::{C3Diagnostics, FrankaStatus, LcsState, SimGroundTruth, Target, TaskStatus};
-use palmflow_runtime::{Input, Io, Operator, OperatorError, PortDecl, RunEnd, Setup, input};
 
 use crate::plots::{self, RunSeries};
 use crate::summary::{ReportParams, RunLog, RunSummary, secs};

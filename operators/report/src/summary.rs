@@ -11,11 +11,11 @@
 
 use std::collections::VecDeque;
 
+use palmflow_api::UnitSummary;
+use palmflow_api::{ParamCheck, Params, RunEnd};
 use palmflow_messages::{
     C3Diagnostics, FrankaStatus, LcsParts, LcsState, SIM_MAX_CONTACTS, SimBody, SimGroundTruth, Target, TaskStatus,
 };
-use palmflow_runtime::launch::UnitSummary;
-use palmflow_runtime::{ParamCheck, Params, RunEnd};
 use serde::{Deserialize, Serialize};
 
 use crate::plots::{self, C3Solve, ContactForces, EstimationError, RunSeries, TargetStep};

@@ -1,11 +1,9 @@
 //! The `state_estimation` operator (control loop): joint state and tray poses in, LCS state out.
 
 use crate::{EeKinematics, TrayFilter, TrayFilterParams, lcs_state};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{JointState, LcsState, TrayPose};
 use palmflow_model::Model;
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the `state_estimation` operator.

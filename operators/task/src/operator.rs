@@ -1,10 +1,8 @@
 //! The `task` operator: LCS state in; the C3 target and the task status out.
 
 use crate::{TaskParams, TaskSequencer};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
 use palmflow_messages::{LcsState, TASK_MAX_TARGETS, Target, TaskOutcome, TaskStatus};
-use palmflow_runtime::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output,
-};
 
 impl Params for TaskParams {
     fn validate(&self, check: &mut ParamCheck) {

@@ -1,10 +1,10 @@
 //! The `trajectory` operator (control loop): C3 plans in, the OSC's EE setpoint of every tick out.
 
 use crate::{EeSample, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
-use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
-use palmflow_runtime::{
+use palmflow_api::{
     Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
 };
+use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
 
 impl Params for TrajectoryParams {
     fn validate(&self, check: &mut ParamCheck) {

@@ -1,4 +1,4 @@
-//! The operator API: ports, parameters, lifecycle hooks.
+//! The operator API: ports, parameters, lifecycle hooks, the tick-time context.
 
 use std::marker::PhantomData;
 use std::time::Duration;
@@ -6,7 +6,8 @@ use std::time::Duration;
 use palmflow_messages::{Message, MessageType};
 
 pub use crate::edge::SampleMeta;
-pub(crate) use crate::edge::{InSlot, OutSlot};
+#[doc(hidden)]
+pub use crate::edge::{InSlot, OutSlot};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -33,7 +34,8 @@ pub struct PortDecl {
     pub mode: InputMode,
     /// A required input must be wired (inputs only).
     pub required: bool,
-    pub(crate) erased: crate::edge::Erased,
+    #[doc(hidden)]
+    pub erased: crate::edge::Erased,
 }
 
 impl std::fmt::Debug for PortDecl {
@@ -89,13 +91,15 @@ impl PortDecl {
 
 /// Typed handle of an input port, obtained from [`Setup::input`].
 pub struct Input<M> {
-    pub(crate) index: usize,
+    #[doc(hidden)]
+    pub index: usize,
     _m: PhantomData<fn() -> M>,
 }
 
 /// Typed handle of an output port, obtained from [`Setup::output`].
 pub struct Output<M> {
-    pub(crate) index: usize,
+    #[doc(hidden)]
+    pub index: usize,
     _m: PhantomData<fn() -> M>,
 }
 
@@ -141,7 +145,8 @@ pub struct ParamIssue {
 /// Collects [`ParamIssue`]s during [`Params::validate`].
 #[derive(Debug, Default)]
 pub struct ParamCheck {
-    pub(crate) issues: Vec<ParamIssue>,
+    #[doc(hidden)]
+    pub issues: Vec<ParamIssue>,
 }
 
 impl ParamCheck {
@@ -250,22 +255,34 @@ pub struct RunEnd<'a> {
 
 /// Construction-time context of an operator: port handles and scheduling declarations.
 pub struct Setup {
-    pub(crate) operator: String,
-    pub(crate) graph: String,
-    pub(crate) inputs: &'static [PortDecl],
-    pub(crate) outputs: &'static [PortDecl],
-    pub(crate) wired: Vec<bool>,
-    pub(crate) period_ns: Option<u64>,
-    pub(crate) clock_step_ns: Option<u64>,
-    pub(crate) latency_ns: u64,
-    pub(crate) triggers: Option<Vec<usize>>,
-    pub(crate) realtime: bool,
+    #[doc(hidden)]
+    pub operator: String,
+    #[doc(hidden)]
+    pub graph: String,
+    #[doc(hidden)]
+    pub inputs: &'static [PortDecl],
+    #[doc(hidden)]
+    pub outputs: &'static [PortDecl],
+    #[doc(hidden)]
+    pub wired: Vec<bool>,
+    #[doc(hidden)]
+    pub period_ns: Option<u64>,
+    #[doc(hidden)]
+    pub clock_step_ns: Option<u64>,
+    #[doc(hidden)]
+    pub latency_ns: u64,
+    #[doc(hidden)]
+    pub triggers: Option<Vec<usize>>,
+    #[doc(hidden)]
+    pub realtime: bool,
     /// Folder of the graph file; relative paths in parameters are resolved from it.
-    pub(crate) base_dir: std::path::PathBuf,
+    #[doc(hidden)]
+    pub base_dir: std::path::PathBuf,
 }
 
 impl Setup {
-    pub(crate) fn new(
+    #[doc(hidden)]
+    pub fn new(
         operator: &str,
         graph: &str,
         inputs: &'static [PortDecl],
@@ -394,16 +411,44 @@ impl<M> std::ops::Deref for In<'_, M> {
 
 /// Tick-time context: the time, the inputs, the output slots.
 pub struct Io {
-    pub(crate) now_ns: u64,
+    #[doc(hidden)]
+    pub now_ns: u64,
     /// Graph time at which this process's run started (see [`Io::secs`]).
-    pub(crate) origin_ns: u64,
-    pub(crate) inputs: Vec<InSlot>,
-    pub(crate) outputs: Vec<OutSlot>,
-    pub(crate) finished: bool,
-    pub(crate) operator: String,
+    #[doc(hidden)]
+    pub origin_ns: u64,
+    #[doc(hidden)]
+    pub inputs: Vec<InSlot>,
+    #[doc(hidden)]
+    pub outputs: Vec<OutSlot>,
+    #[doc(hidden)]
+    pub finished: bool,
+    #[doc(hidden)]
+    pub operator: String,
 }
 
 impl Io {
+    /// The context of operator `operator` with these ports, before its first tick: empty input
+    /// slots and default-valued output slots (used by the runtime and [`crate::OperatorBench`]).
+    #[doc(hidden)]
+    pub fn new(operator: &str, inputs: &[PortDecl], outputs: &[PortDecl]) -> Io {
+        Io {
+            now_ns: 0,
+            origin_ns: 0,
+            inputs: inputs
+                .iter()
+                .map(|p| InSlot {
+                    value: (p.erased.new_value)(),
+                    meta: SampleMeta::default(),
+                    has: false,
+                    fresh: false,
+                })
+                .collect(),
+            outputs: outputs.iter().map(|p| OutSlot { value: (p.erased.new_value)(), dirty: false }).collect(),
+            finished: false,
+            operator: operator.into(),
+        }
+    }
+
     /// Time of this activation, ns (sim time in lockstep graphs, UNIX time in realtime graphs).
     pub fn now_ns(&self) -> u64 {
         self.now_ns
@@ -469,7 +514,8 @@ impl Io {
 }
 
 /// Object-safe form of [`Operator`], used by the scheduler.
-pub(crate) trait DynOperator: Send {
+#[doc(hidden)]
+pub trait DynOperator: Send {
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn stop(&mut self);

@@ -19,30 +19,45 @@ pub struct SampleMeta {
     pub stamp_ns: u64,
 }
 
-pub(crate) struct InSlot {
-    pub(crate) value: Box<dyn Any + Send>,
-    pub(crate) meta: SampleMeta,
-    pub(crate) has: bool,
-    pub(crate) fresh: bool,
+#[doc(hidden)]
+pub struct InSlot {
+    #[doc(hidden)]
+    pub value: Box<dyn Any + Send>,
+    #[doc(hidden)]
+    pub meta: SampleMeta,
+    #[doc(hidden)]
+    pub has: bool,
+    #[doc(hidden)]
+    pub fresh: bool,
 }
 
-pub(crate) struct OutSlot {
-    pub(crate) value: Box<dyn Any + Send>,
-    pub(crate) dirty: bool,
+#[doc(hidden)]
+pub struct OutSlot {
+    #[doc(hidden)]
+    pub value: Box<dyn Any + Send>,
+    #[doc(hidden)]
+    pub dirty: bool,
 }
 
 /// Type-erased operations on one message type, built at compile time for every port.
 #[derive(Clone, Copy)]
-pub(crate) struct Erased {
-    pub(crate) new_value: fn() -> Box<dyn Any + Send>,
-    pub(crate) new_edge: fn(usize) -> Arc<dyn Edge>,
-    pub(crate) encode: fn(&dyn Any, WireMeta, &mut Vec<u8>) -> Result<(), CodecError>,
-    pub(crate) decode: fn(&[u8], &mut (dyn Any + Send)) -> Result<WireMeta, CodecError>,
-    pub(crate) to_json: fn(&dyn Any) -> serde_json::Value,
+#[doc(hidden)]
+pub struct Erased {
+    #[doc(hidden)]
+    pub new_value: fn() -> Box<dyn Any + Send>,
+    #[doc(hidden)]
+    pub new_edge: fn(usize) -> Arc<dyn Edge>,
+    #[doc(hidden)]
+    pub encode: fn(&dyn Any, WireMeta, &mut Vec<u8>) -> Result<(), CodecError>,
+    #[doc(hidden)]
+    pub decode: fn(&[u8], &mut (dyn Any + Send)) -> Result<WireMeta, CodecError>,
+    #[doc(hidden)]
+    pub to_json: fn(&dyn Any) -> serde_json::Value,
 }
 
 impl Erased {
-    pub(crate) const fn of<M: Message>() -> Erased {
+    #[doc(hidden)]
+    pub const fn of<M: Message>() -> Erased {
         Erased {
             new_value: new_value::<M>,
             new_edge: new_edge::<M>,
@@ -74,25 +89,29 @@ fn to_json<M: Message>(v: &dyn Any) -> serde_json::Value {
 /// Wakes one unit thread. Lock-free on the notifying side (a counter and an unpark), so a
 /// 1 kHz loop never waits on a consumer that was preempted while it held a lock.
 #[derive(Default)]
-pub(crate) struct Signal {
+#[doc(hidden)]
+pub struct Signal {
     count: AtomicU64,
     waiter: OnceLock<std::thread::Thread>,
 }
 
 impl Signal {
-    pub(crate) fn notify(&self) {
+    #[doc(hidden)]
+    pub fn notify(&self) {
         self.count.fetch_add(1, Ordering::AcqRel);
         if let Some(t) = self.waiter.get() {
             t.unpark();
         }
     }
     /// Makes the calling thread the one `notify` wakes (a unit's own thread, once).
-    pub(crate) fn register_waiter(&self) {
+    #[doc(hidden)]
+    pub fn register_waiter(&self) {
         let _ = self.waiter.get_or_init(std::thread::current);
     }
     /// Waits until notified after `seen` (or `timeout`), then updates `seen`. Only the thread
     /// that registered (or, by default, the first to wait) is woken by `notify`.
-    pub(crate) fn wait(&self, seen: &mut u64, timeout: Duration) {
+    #[doc(hidden)]
+    pub fn wait(&self, seen: &mut u64, timeout: Duration) {
         let me = self.waiter.get_or_init(std::thread::current);
         let deadline = Instant::now() + timeout;
         loop {
@@ -111,7 +130,8 @@ impl Signal {
 }
 
 /// A one-consumer queue between a producer port and an input port.
-pub(crate) trait Edge: Send + Sync {
+#[doc(hidden)]
+pub trait Edge: Send + Sync {
     /// Appends a copy of `value` (drops the oldest sample beyond the capacity).
     fn push(&self, value: &dyn Any, meta: SampleMeta);
     /// As `push` if the queue's lock is free within a few microseconds; false (nothing pushed)
@@ -130,20 +150,25 @@ pub(crate) trait Edge: Send + Sync {
     fn overflowed(&self) -> u64;
 }
 
-pub(crate) struct EdgeQ<M> {
-    pub(crate) items: VecDeque<(M, SampleMeta)>,
+#[doc(hidden)]
+pub struct EdgeQ<M> {
+    #[doc(hidden)]
+    pub items: VecDeque<(M, SampleMeta)>,
     free: Vec<M>,
     overflow: u64,
 }
 
-pub(crate) struct TypedEdge<M> {
-    pub(crate) q: Mutex<EdgeQ<M>>,
+#[doc(hidden)]
+pub struct TypedEdge<M> {
+    #[doc(hidden)]
+    pub q: Mutex<EdgeQ<M>>,
     cap: usize,
 }
 
 impl<M: Message> TypedEdge<M> {
-    pub(crate) fn new(cap: usize) -> Self {
-        let init = cap.min(4096).max(4);
+    #[doc(hidden)]
+    pub fn new(cap: usize) -> Self {
+        let init = cap.clamp(4, 4096);
         TypedEdge {
             q: Mutex::new(EdgeQ {
                 items: VecDeque::with_capacity(init),
