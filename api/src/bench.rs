@@ -9,6 +9,7 @@ use std::path::Path;
 
 use palmflow_messages::Message;
 
+use crate::Ports;
 use crate::operator::{DynOperator, Io, Operator, OperatorError, ParamCheck, Params, PortDecl, RunEnd, Setup};
 
 /// One operator of kind `O`, ticked by hand.
@@ -37,17 +38,23 @@ impl<O: Operator> OperatorBench<O> {
         if let Some(i) = check.issues().first() {
             return Err(setup_err(format!("params.{}: {} (got {})", i.field, i.rule, i.value)));
         }
-        if let Some(w) = wired.iter().find(|w| !O::INPUTS.iter().any(|p| p.name == **w)) {
+        if let Some(w) = wired.iter().find(|w| !<O::Ports as Ports>::INPUTS.iter().any(|p| p.name == **w)) {
             return Err(setup_err(format!("no input port `{w}` to wire")));
         }
-        if let Some(p) = O::INPUTS.iter().find(|p| p.required && !wired.contains(&p.name)) {
+        if let Some(p) = <O::Ports as Ports>::INPUTS.iter().find(|p| p.required && !wired.contains(&p.name)) {
             return Err(setup_err(format!("required input `{}` is not wired", p.name)));
         }
-        let wired_flags = O::INPUTS.iter().map(|p| wired.contains(&p.name)).collect();
-        let mut setup = Setup::new(name, "bench", O::INPUTS, O::OUTPUTS, wired_flags);
+        let wired_flags = <O::Ports as Ports>::INPUTS.iter().map(|p| wired.contains(&p.name)).collect();
+        let mut setup =
+            Setup::new(name, "bench", <O::Ports as Ports>::INPUTS, <O::Ports as Ports>::OUTPUTS, wired_flags);
         setup.base_dir = base_dir.as_ref().to_path_buf();
-        let op = O::new(params, &mut setup)?;
-        Ok(OperatorBench { op, io: Io::new(name, O::INPUTS, O::OUTPUTS), started: false, name: name.into() })
+        let op = O::new(params, O::Ports::handles(), &mut setup)?;
+        Ok(OperatorBench {
+            op,
+            io: Io::new(name, <O::Ports as Ports>::INPUTS, <O::Ports as Ports>::OUTPUTS),
+            started: false,
+            name: name.into(),
+        })
     }
 
     fn port(decls: &[PortDecl], name: &str, ty: &str, what: &str) -> usize {
@@ -59,7 +66,7 @@ impl<O: Operator> OperatorBench<O> {
     /// A sample on input `input`, visible from the next tick, stamped `stamp_ns`. Panics if
     /// there is no such input of type `M` (a bug in the test).
     pub fn set<M: Message>(&mut self, input: &str, value: &M, stamp_ns: u64) {
-        let slot = &mut self.io.inputs[Self::port(O::INPUTS, input, M::NAME, "input")];
+        let slot = &mut self.io.inputs[Self::port(<O::Ports as Ports>::INPUTS, input, M::NAME, "input")];
         slot.value.downcast_mut::<M>().expect("type checked").clone_from(value);
         slot.meta.seq += 1;
         slot.meta.stamp_ns = stamp_ns;
@@ -83,7 +90,7 @@ impl<O: Operator> OperatorBench<O> {
     /// What the last tick wrote on output `output`, if it wrote it. Panics if there is no such
     /// output of type `M`.
     pub fn output<M: Message>(&self, output: &str) -> Option<&M> {
-        let slot = &self.io.outputs[Self::port(O::OUTPUTS, output, M::NAME, "output")];
+        let slot = &self.io.outputs[Self::port(<O::Ports as Ports>::OUTPUTS, output, M::NAME, "output")];
         slot.dirty.then(|| slot.value.downcast_ref::<M>().expect("type checked"))
     }
 

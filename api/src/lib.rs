@@ -1,6 +1,6 @@
 //! palmflow-api: what an operator crate needs to be a node of a palmflow graph, and nothing
-//! heavy (no Zenoh, no tokio, no MCAP): the [`Operator`] trait, typed ports ([`input`],
-//! [`output`] over the message types of `palmflow-messages`), [`Params`] checked at load time,
+//! heavy (no Zenoh, no tokio, no MCAP): the [`Operator`] trait, its typed ports declared once
+//! ([`ports!`]: a struct of handles over the message types of `palmflow-messages`), [`Params`] checked at load time,
 //! the tick-time context [`Io`] (time in ns and seconds since the run's start, inputs with their
 //! runtime-owned sequence numbers and stamps, output slots filled in place), and
 //! [`OperatorBench`] to tick one operator in its crate's tests. `palmflow-runtime` schedules
@@ -11,8 +11,7 @@
 //! A thin adapter over a library struct (here a gain), about 30 lines, ticked on the bench:
 //!
 //! ```
-//! use palmflow_api::{input, output, Input, Io, Operator, OperatorBench, OperatorError, Output,
-//!     ParamCheck, Params, PortDecl, Setup};
+//! use palmflow_api::{ports, Io, Operator, OperatorBench, OperatorError, ParamCheck, Params, Setup};
 //! use palmflow_messages::{JointState, JointTorque};
 //!
 //! #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -28,20 +27,26 @@
 //!     fn validate(&self, check: &mut ParamCheck) { check.non_negative("kd", self.kd); }
 //! }
 //!
-//! pub struct Damping { kd: f64, state: Input<JointState>, torque: Output<JointTorque> }
+//! ports! {
+//!     pub struct DampingPorts {
+//!         inputs { state: JointState }
+//!         outputs { torque: JointTorque }
+//!     }
+//! }
+//!
+//! pub struct Damping { kd: f64, ports: DampingPorts }
 //!
 //! impl Operator for Damping {
 //!     type Params = DampingParams;
-//!     const INPUTS: &'static [PortDecl] = &[input::<JointState>("state")];
-//!     const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque")];
+//!     type Ports = DampingPorts;
 //!
-//!     fn new(p: DampingParams, setup: &mut Setup) -> Result<Self, OperatorError> {
-//!         Ok(Damping { kd: p.kd, state: setup.input("state")?, torque: setup.output("torque")? })
+//!     fn new(p: DampingParams, ports: DampingPorts, _setup: &mut Setup) -> Result<Self, OperatorError> {
+//!         Ok(Damping { kd: p.kd, ports })
 //!     }
 //!     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-//!         let Some(state) = io.read(&self.state) else { return Ok(()) };
+//!         let Some(state) = io.read(&self.ports.state) else { return Ok(()) };
 //!         let (v, stamp, seq) = (state.v, state.stamp_ns, state.seq);
-//!         let out = io.write(&self.torque);
+//!         let out = io.write(&self.ports.torque);
 //!         out.stamp_ns = stamp;
 //!         out.seq = seq;
 //!         for (t, v) in out.tau.iter_mut().zip(v) { *t = -self.kd * v; }
@@ -67,6 +72,8 @@ mod bench;
 pub mod edge;
 #[doc(hidden)]
 pub mod operator;
+#[doc(hidden)]
+pub mod ports;
 mod summary;
 
 pub use bench::OperatorBench;
@@ -74,4 +81,5 @@ pub use operator::{
     In, Input, InputMode, Io, NoParams, Operator, OperatorError, Output, ParamCheck, ParamIssue, Params, PortDecl,
     RunEnd, SampleMeta, Setup, input, output,
 };
+pub use ports::{NoPorts, Ports};
 pub use summary::UnitSummary;

@@ -103,6 +103,31 @@ pub struct Output<M> {
     _m: PhantomData<fn() -> M>,
 }
 
+impl<M> Input<M> {
+    /// The handle of input `index` of the kind's declaration (written by [`crate::ports!`]).
+    #[doc(hidden)]
+    pub const fn at(index: usize) -> Self {
+        Input { index, _m: PhantomData }
+    }
+}
+impl<M> Output<M> {
+    /// The handle of output `index` of the kind's declaration (written by [`crate::ports!`]).
+    #[doc(hidden)]
+    pub const fn at(index: usize) -> Self {
+        Output { index, _m: PhantomData }
+    }
+}
+impl<M: Message> std::fmt::Debug for Input<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Input<{}>({})", M::NAME, self.index)
+    }
+}
+impl<M: Message> std::fmt::Debug for Output<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Output<{}>({})", M::NAME, self.index)
+    }
+}
+
 // Handles are plain indices: copy them freely.
 impl<M> Clone for Input<M> {
     fn clone(&self) -> Self {
@@ -120,9 +145,6 @@ impl<M> Copy for Output<M> {}
 /// An operator's failure (bad configuration found at construction, or a failed tick).
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum OperatorError {
-    /// A port name or type used in code differs from the kind's declaration (a bug in the kind).
-    #[error("operator `{operator}`: {message}")]
-    Port { operator: String, message: String },
     /// The operator cannot be built from its parameters (e.g. a file it names is missing).
     #[error("operator `{operator}`: {message}")]
     Setup { operator: String, message: String },
@@ -208,16 +230,15 @@ impl Params for NoParams {}
 pub trait Operator: Send + Sized + 'static {
     /// Typed parameters, from the operator's `params:` in the graph file.
     type Params: Params;
-    /// Input ports.
-    const INPUTS: &'static [PortDecl];
-    /// Output ports.
-    const OUTPUTS: &'static [PortDecl];
+    /// The kind's ports, declared once with [`crate::ports!`] (a struct of typed handles).
+    type Ports: crate::Ports;
     /// True for the kind that owns time in `clock: lockstep` graphs (the simulator). It must call
     /// [`Setup::clock_source`] in `new`.
     const CLOCK_SOURCE: bool = false;
 
-    /// Builds the operator (allocate everything here), taking port handles from `setup`.
-    fn new(params: Self::Params, setup: &mut Setup) -> Result<Self, OperatorError>;
+    /// Builds the operator (allocate everything here) with its port handles; `setup` tells
+    /// which optional inputs are wired and takes the scheduling declarations.
+    fn new(params: Self::Params, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError>;
     /// Called once before the first tick.
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let _ = io;
@@ -312,10 +333,6 @@ impl Setup {
         if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) }
     }
 
-    fn port_err(&self, message: String) -> OperatorError {
-        OperatorError::Port { operator: self.operator.clone(), message }
-    }
-
     /// The graph runs on the wall clock (`clock: realtime`): computation takes real time, so work
     /// that would stall a fixed-rate tick belongs on a thread of its own. False in lockstep, where
     /// time waits for every tick.
@@ -330,36 +347,6 @@ impl Setup {
     /// The graph's name.
     pub fn graph_name(&self) -> &str {
         &self.graph
-    }
-
-    /// Handle of the declared input `name` of type `M`.
-    pub fn input<M: Message>(&mut self, name: &str) -> Result<Input<M>, OperatorError> {
-        let Some(index) = self.inputs.iter().position(|p| p.name == name) else {
-            return Err(self.port_err(format!("no input port `{name}` is declared in INPUTS")));
-        };
-        if self.inputs[index].ty.name != M::NAME {
-            return Err(self.port_err(format!(
-                "input `{name}` is declared as {} but used as {}",
-                self.inputs[index].ty.name,
-                M::NAME
-            )));
-        }
-        Ok(Input { index, _m: PhantomData })
-    }
-
-    /// Handle of the declared output `name` of type `M`.
-    pub fn output<M: Message>(&mut self, name: &str) -> Result<Output<M>, OperatorError> {
-        let Some(index) = self.outputs.iter().position(|p| p.name == name) else {
-            return Err(self.port_err(format!("no output port `{name}` is declared in OUTPUTS")));
-        };
-        if self.outputs[index].ty.name != M::NAME {
-            return Err(self.port_err(format!(
-                "output `{name}` is declared as {} but used as {}",
-                self.outputs[index].ty.name,
-                M::NAME
-            )));
-        }
-        Ok(Output { index, _m: PhantomData })
     }
 
     /// Whether an (optional) input is wired in the graph.

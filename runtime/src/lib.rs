@@ -74,8 +74,8 @@ pub use graph::{ClockMode, Graph, Overrides, load_file};
 // The operator API lives in its own crate (no transport in an operator's dependencies); the
 // runtime's modules name its parts by the paths they had here.
 pub use palmflow_api::{
-    In, Input, InputMode, Io, NoParams, Operator, OperatorBench, OperatorError, Output, ParamCheck, ParamIssue, Params,
-    PortDecl, RunEnd, SampleMeta, Setup, UnitSummary, input, output,
+    In, Input, InputMode, Io, NoParams, NoPorts, Operator, OperatorBench, OperatorError, Output, ParamCheck,
+    ParamIssue, Params, PortDecl, Ports, RunEnd, SampleMeta, Setup, UnitSummary, input, output, ports,
 };
 pub(crate) use palmflow_api::{edge, operator};
 pub use registry::{KindSpec, Registry};

@@ -71,13 +71,13 @@ impl Registry {
     /// Registers operator kind `O` under `kind` (and the message types of its ports).
     pub fn add<O: Operator>(&mut self, kind: &str) -> &mut Self {
         assert!(self.kind(kind).is_none(), "operator kind `{kind}` registered twice");
-        for p in O::INPUTS.iter().chain(O::OUTPUTS) {
+        for p in <O::Ports as crate::Ports>::INPUTS.iter().chain(<O::Ports as crate::Ports>::OUTPUTS) {
             self.add_message_type(p.ty);
         }
         self.kinds.push(KindSpec {
             name: kind.to_owned(),
-            inputs: O::INPUTS,
-            outputs: O::OUTPUTS,
+            inputs: <O::Ports as crate::Ports>::INPUTS,
+            outputs: <O::Ports as crate::Ports>::OUTPUTS,
             clock_source: O::CLOCK_SOURCE,
             parse_params: parse_params::<O::Params>,
             build: build::<O>,
@@ -150,5 +150,5 @@ fn parse_params<P: Params>(node: Option<&LNode>, op_loc: Loc) -> Result<BoxedPar
 
 fn build<O: Operator>(params: BoxedParams, setup: &mut Setup) -> Result<Box<dyn DynOperator>, OperatorError> {
     let params = params.downcast::<O::Params>().expect("params parsed by the same kind");
-    Ok(Box::new(O::new(*params, setup)?))
+    Ok(Box::new(O::new(*params, <O::Ports as crate::Ports>::handles(), setup)?))
 }

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use palmflow_messages::{C3Plan, JointState, JointTorque, LcsState};
 
-use crate::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Registry, Setup, input, output};
+use crate::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Registry, Setup};
 
 /// Registers every toy kind.
 pub fn register(reg: &mut Registry) {
@@ -59,14 +59,25 @@ pub struct ToyPlant {
     state: Output<JointState>,
 }
 
+palmflow_api::ports! {
+    /// The `ToyPlant` kind's ports.
+    pub struct ToyPlantPorts {
+        inputs {
+            torque: JointTorque => delayed optional,
+        }
+        outputs {
+            joint_state: JointState,
+        }
+    }
+}
+
 impl Operator for ToyPlant {
     type Params = PlantParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointTorque>("torque").delayed().optional()];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointState>("joint_state")];
+    type Ports = ToyPlantPorts;
     const CLOCK_SOURCE: bool = true;
-    fn new(p: PlantParams, s: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: PlantParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.clock_source(Duration::from_secs_f64(p.dt_s));
-        Ok(ToyPlant { q: p.q0, v: [0.0; 7], p, seq: 0, torque: s.input("torque")?, state: s.output("joint_state")? })
+        Ok(ToyPlant { q: p.q0, v: [0.0; 7], p, seq: 0, torque: ports.torque, state: ports.joint_state })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         if self.seq > 0 {
@@ -92,12 +103,23 @@ pub struct ToyEstimator {
     js: Input<JointState>,
     out: Output<LcsState>,
 }
+palmflow_api::ports! {
+    /// The `ToyEstimator` kind's ports.
+    pub struct ToyEstimatorPorts {
+        inputs {
+            joint_state: JointState,
+        }
+        outputs {
+            lcs_state: LcsState,
+        }
+    }
+}
+
 impl Operator for ToyEstimator {
     type Params = crate::NoParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointState>("joint_state")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<LcsState>("lcs_state")];
-    fn new(_: crate::NoParams, s: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(ToyEstimator { js: s.input("joint_state")?, out: s.output("lcs_state")? })
+    type Ports = ToyEstimatorPorts;
+    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToyEstimator { js: ports.joint_state, out: ports.lcs_state })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(js) = io.read(&self.js) else { return Ok(()) };
@@ -139,12 +161,24 @@ pub struct ToyCtrl {
     plan: Input<C3Plan>,
     torque: Output<JointTorque>,
 }
+palmflow_api::ports! {
+    /// The `ToyCtrl` kind's ports.
+    pub struct ToyCtrlPorts {
+        inputs {
+            state: LcsState,
+            plan: C3Plan => optional,
+        }
+        outputs {
+            torque: JointTorque,
+        }
+    }
+}
+
 impl Operator for ToyCtrl {
     type Params = CtrlParams;
-    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state"), input::<C3Plan>("plan").optional()];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque")];
-    fn new(p: CtrlParams, s: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(ToyCtrl { p, state: s.input("state")?, plan: s.input("plan")?, torque: s.output("torque")? })
+    type Ports = ToyCtrlPorts;
+    fn new(p: CtrlParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToyCtrl { p, state: ports.state, plan: ports.plan, torque: ports.torque })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(x) = io.read(&self.state) else { return Ok(()) };
@@ -171,12 +205,23 @@ pub struct ToyRelay {
     tin: Input<JointTorque>,
     tout: Output<JointTorque>,
 }
+palmflow_api::ports! {
+    /// The `ToyRelay` kind's ports.
+    pub struct ToyRelayPorts {
+        inputs {
+            tin as "torque": JointTorque,
+        }
+        outputs {
+            tout as "torque": JointTorque,
+        }
+    }
+}
+
 impl Operator for ToyRelay {
     type Params = crate::NoParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointTorque>("torque")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque")];
-    fn new(_: crate::NoParams, s: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(ToyRelay { tin: s.input("torque")?, tout: s.output("torque")? })
+    type Ports = ToyRelayPorts;
+    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToyRelay { tin: ports.tin, tout: ports.tout })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(t) = io.read(&self.tin) else { return Ok(()) };
@@ -222,14 +267,25 @@ pub struct ToyPlanner {
     state: Input<LcsState>,
     plan: Output<C3Plan>,
 }
+palmflow_api::ports! {
+    /// The `ToyPlanner` kind's ports.
+    pub struct ToyPlannerPorts {
+        inputs {
+            state: LcsState,
+        }
+        outputs {
+            plan: C3Plan,
+        }
+    }
+}
+
 impl Operator for ToyPlanner {
     type Params = PlannerParams;
-    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<C3Plan>("plan")];
-    fn new(p: PlannerParams, s: &mut Setup) -> Result<Self, OperatorError> {
+    type Ports = ToyPlannerPorts;
+    fn new(p: PlannerParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.set_latency(Duration::from_secs_f64(p.latency_s));
         let rng = crate::exec::wall_ns() | 1;
-        Ok(ToyPlanner { p, rng, seq: 0, state: s.input("state")?, plan: s.output("plan")? })
+        Ok(ToyPlanner { p, rng, seq: 0, state: ports.state, plan: ports.plan })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(x) = io.read(&self.state) else { return Ok(()) };
@@ -290,13 +346,22 @@ pub struct ToySource {
     seq: u64,
     out: Output<JointState>,
 }
+palmflow_api::ports! {
+    /// The `ToySource` kind's ports.
+    pub struct ToySourcePorts {
+        inputs {}
+        outputs {
+            out: JointState,
+        }
+    }
+}
+
 impl Operator for ToySource {
     type Params = SourceParams;
-    const INPUTS: &'static [PortDecl] = &[];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointState>("out")];
-    fn new(p: SourceParams, s: &mut Setup) -> Result<Self, OperatorError> {
+    type Ports = ToySourcePorts;
+    fn new(p: SourceParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.set_period(Duration::from_secs_f64(p.period_s));
-        Ok(ToySource { count: p.count, seq: 0, out: s.output("out")? })
+        Ok(ToySource { count: p.count, seq: 0, out: ports.out })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now = io.now_ns();
@@ -338,12 +403,23 @@ pub struct ToyGain {
     inp: Input<JointState>,
     out: Output<JointState>,
 }
+palmflow_api::ports! {
+    /// The `ToyGain` kind's ports.
+    pub struct ToyGainPorts {
+        inputs {
+            r#in: JointState => queued,
+        }
+        outputs {
+            out: JointState,
+        }
+    }
+}
+
 impl Operator for ToyGain {
     type Params = GainParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointState>("in").queued()];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointState>("out")];
-    fn new(p: GainParams, s: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(ToyGain { gain: p.gain, inp: s.input("in")?, out: s.output("out")? })
+    type Ports = ToyGainPorts;
+    fn new(p: GainParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToyGain { gain: p.gain, inp: ports.r#in, out: ports.out })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(i) = io.read_fresh(&self.inp) else { return Ok(()) };
@@ -371,12 +447,21 @@ pub struct ToySink {
     lines: Vec<(u64, f64, f64)>,
     inp: Input<JointState>,
 }
+palmflow_api::ports! {
+    /// The `ToySink` kind's ports.
+    pub struct ToySinkPorts {
+        inputs {
+            r#in: JointState => queued,
+        }
+        outputs {}
+    }
+}
+
 impl Operator for ToySink {
     type Params = SinkParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointState>("in").queued()];
-    const OUTPUTS: &'static [PortDecl] = &[];
-    fn new(p: SinkParams, s: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(ToySink { path: p.out, lines: Vec::with_capacity(100_000), inp: s.input("in")? })
+    type Ports = ToySinkPorts;
+    fn new(p: SinkParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToySink { path: p.out, lines: Vec::with_capacity(100_000), inp: ports.r#in })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         if let Some(i) = io.read_fresh(&self.inp) {

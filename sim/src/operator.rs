@@ -19,9 +19,7 @@ use crate::camera::{CameraParams, CameraRig};
 use crate::push::{Push, PushTrigger};
 use crate::scene::{Payload, TrayEdit};
 use crate::{NV, Sim};
-use palmflow_api::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
-};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, RunEnd, Setup};
 use palmflow_messages::{
     Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimContact, SimGroundTruth, TaskStatus, TrayPose,
 };
@@ -198,19 +196,28 @@ impl SimOp {
     }
 }
 
+palmflow_api::ports! {
+    /// The `SimOp` kind's ports.
+    pub struct SimPorts {
+        inputs {
+            torque: JointTorque => delayed,
+            task: TaskStatus => optional delayed,
+        }
+        outputs {
+            joint_state: JointState,
+            ground_truth: SimGroundTruth,
+            image: Image,
+            mocap: TrayPose,
+        }
+    }
+}
+
 impl Operator for SimOp {
     type Params = SimOpParams;
-    const INPUTS: &'static [PortDecl] =
-        &[input::<JointTorque>("torque").delayed(), input::<TaskStatus>("task").optional().delayed()];
-    const OUTPUTS: &'static [PortDecl] = &[
-        output::<JointState>("joint_state"),
-        output::<SimGroundTruth>("ground_truth"),
-        output::<Image>("image"),
-        output::<TrayPose>("mocap"),
-    ];
+    type Ports = SimPorts;
     const CLOCK_SOURCE: bool = true;
 
-    fn new(p: SimOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: SimOpParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let name = setup.operator_name().to_string();
         let err = |message: String| OperatorError::Setup { operator: name.clone(), message };
         let mut sim = p.build_sim(setup.resolve_path(&p.scene)).map_err(|e| {
@@ -229,7 +236,7 @@ impl Operator for SimOp {
             None
         };
         setup.clock_source(Duration::from_secs_f64(sim.dt()));
-        let task = setup.input("task")?;
+        let task = ports.task;
         if !p.pushes.is_empty() && !setup.is_wired(&task) {
             return Err(err(format!(
                 "params.pushes: {} push(es) are timed by the task's progress, but the `task` input is not wired; wire `task: task/status`",
@@ -251,12 +258,12 @@ impl Operator for SimOp {
             next_mocap_ns: 0,
             pushes,
             tray,
-            torque: setup.input("torque")?,
+            torque: ports.torque,
             task,
-            joint_state: setup.output("joint_state")?,
-            ground_truth: setup.output("ground_truth")?,
-            image: setup.output("image")?,
-            mocap: setup.output("mocap")?,
+            joint_state: ports.joint_state,
+            ground_truth: ports.ground_truth,
+            image: ports.image,
+            mocap: ports.mocap,
             seq: 0,
             started: false,
         })

@@ -4,7 +4,7 @@ use std::time::{Duration, Instant};
 
 use crate::qp::QpStatus;
 use crate::{C3Controller, C3Params, PlantModel, Scene, SolveStatus, TrayInertia};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{C3Diagnostics, C3Plan, LcsParts, LcsState, SolveStatus as PlanStatus, Target};
 use serde::{Deserialize, Serialize};
 
@@ -80,12 +80,25 @@ pub struct C3Op {
     failures: u64,
 }
 
+palmflow_api::ports! {
+    /// The `C3Op` kind's ports.
+    pub struct C3Ports {
+        inputs {
+            state: LcsState,
+            target: Target,
+        }
+        outputs {
+            plan: C3Plan,
+            diagnostics: C3Diagnostics,
+        }
+    }
+}
+
 impl Operator for C3Op {
     type Params = C3OpParams;
-    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state"), input::<Target>("target")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<C3Plan>("plan"), output::<C3Diagnostics>("diagnostics")];
+    type Ports = C3Ports;
 
-    fn new(p: C3OpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: C3OpParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
         let params = C3Params::from_yaml_file(&setup.resolve_path(&p.file)).map_err(|e| {
             err(format!("params.file `{}`: {e} (relative paths are taken from the graph file's folder)", p.file))
@@ -98,7 +111,7 @@ impl Operator for C3Op {
         })?;
         let scene = Scene::for_model(params.scene, &model);
         let c3 = C3Controller::with_model(params, scene, &model).map_err(|e| err(e.to_string()))?;
-        let state = setup.input("state")?;
+        let state = ports.state;
         setup.trigger_on(&state);
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
         Ok(Self {
@@ -106,9 +119,9 @@ impl Operator for C3Op {
             last_solve_s: p.latency_ms * 1e-3,
             params: p,
             state,
-            target: setup.input("target")?,
-            plan: setup.output("plan")?,
-            diagnostics: setup.output("diagnostics")?,
+            target: ports.target,
+            plan: ports.plan,
+            diagnostics: ports.diagnostics,
             seq: 0,
             failures: 0,
         })

@@ -6,7 +6,7 @@
 //! result to the simulator. (The `libfranka` backend, for the real robot, is not built yet.)
 
 use crate::{FrankaLimits, Limiter, NJ};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{FrankaStatus, JointState, JointTorque};
 use serde::{Deserialize, Serialize};
 
@@ -54,20 +54,32 @@ pub struct FrankaIoOp {
     status: Output<FrankaStatus>,
 }
 
+palmflow_api::ports! {
+    /// The `FrankaIoOp` kind's ports.
+    pub struct FrankaIoPorts {
+        inputs {
+            joint_state: JointState,
+            torque: JointTorque => optional,
+        }
+        outputs {
+            torque_cmd: JointTorque,
+            status: FrankaStatus,
+        }
+    }
+}
+
 impl Operator for FrankaIoOp {
     type Params = FrankaIoParams;
-    const INPUTS: &'static [PortDecl] =
-        &[input::<JointState>("joint_state"), input::<JointTorque>("torque").optional()];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque_cmd"), output::<FrankaStatus>("status")];
+    type Ports = FrankaIoPorts;
 
-    fn new(p: FrankaIoParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: FrankaIoParams, ports: Self::Ports, _setup: &mut Setup) -> Result<Self, OperatorError> {
         Ok(Self {
             limits: p.limits,
             limiter: None,
-            joint_state: setup.input("joint_state")?,
-            torque: setup.input("torque")?,
-            torque_cmd: setup.output("torque_cmd")?,
-            status: setup.output("status")?,
+            joint_state: ports.joint_state,
+            torque: ports.torque,
+            torque_cmd: ports.torque_cmd,
+            status: ports.status,
         })
     }
 

@@ -1,7 +1,7 @@
 //! The `osc` operator (control loop): joint state and the EE setpoint in, joint torques out.
 
 use crate::{EeReference, JointState, Osc, OscParams, OscStatus, ReferenceMode};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{
     EeSetpoint, JointState as JointStateMsg, JointTorque, OscDiagnostics, SolveStatus, TaskStatus,
 };
@@ -101,16 +101,26 @@ fn fresh_reference(msg: &EeSetpoint, now_ns: u64, timeout_ns: u64) -> Option<EeR
     })
 }
 
+palmflow_api::ports! {
+    /// The `OscOp` kind's ports.
+    pub struct OscPorts {
+        inputs {
+            joint_state: JointStateMsg,
+            setpoint: EeSetpoint => optional,
+            task: TaskStatus => optional delayed,
+        }
+        outputs {
+            torque: JointTorque,
+            diagnostics: OscDiagnostics,
+        }
+    }
+}
+
 impl Operator for OscOp {
     type Params = OscOpParams;
-    const INPUTS: &'static [PortDecl] = &[
-        input::<JointStateMsg>("joint_state"),
-        input::<EeSetpoint>("setpoint").optional(),
-        input::<TaskStatus>("task").optional().delayed(),
-    ];
-    const OUTPUTS: &'static [PortDecl] = &[output::<JointTorque>("torque"), output::<OscDiagnostics>("diagnostics")];
+    type Ports = OscPorts;
 
-    fn new(p: OscOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: OscOpParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let name = setup.operator_name().to_string();
         let err = |message: String| OperatorError::Setup { operator: name.clone(), message };
         let model = Model::from_urdf_file(&setup.resolve_path(&p.urdf)).map_err(|e| {
@@ -123,7 +133,7 @@ impl Operator for OscOp {
                     .map_err(|e| err(format!("params.schedule[{i}]: {e}")))?,
             );
         }
-        let task = setup.input("task")?;
+        let task = ports.task;
         if !p.schedule.is_empty() && !setup.is_wired(&task) {
             return Err(err("params.schedule needs the `task` input (wire it to the task's status)".into()));
         }
@@ -132,11 +142,11 @@ impl Operator for OscOp {
             after_targets: p.schedule.iter().map(|s| s.after_target).collect(),
             active: 0,
             timeout_ns: (p.setpoint_timeout_ms * 1e6) as u64,
-            joint_state: setup.input("joint_state")?,
-            setpoint: setup.input("setpoint")?,
+            joint_state: ports.joint_state,
+            setpoint: ports.setpoint,
             task,
-            torque: setup.output("torque")?,
-            diagnostics: setup.output("diagnostics")?,
+            torque: ports.torque,
+            diagnostics: ports.diagnostics,
             seq: 0,
         })
     }

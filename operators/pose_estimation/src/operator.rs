@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use crate::{MocapPose, MonoImageView, PoseEstimator, PoseEstimatorParams};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{Image, TrayPose};
 use serde::{Deserialize, Serialize};
 
@@ -46,23 +46,35 @@ pub struct PoseOp {
     seq: u64,
 }
 
+palmflow_api::ports! {
+    /// The `PoseOp` kind's ports.
+    pub struct PosePorts {
+        inputs {
+            image: Image => optional,
+            mocap: TrayPose => optional,
+        }
+        outputs {
+            tray_pose: TrayPose,
+        }
+    }
+}
+
 impl Operator for PoseOp {
     type Params = PoseOpParams;
-    const INPUTS: &'static [PortDecl] = &[input::<Image>("image").optional(), input::<TrayPose>("mocap").optional()];
-    const OUTPUTS: &'static [PortDecl] = &[output::<TrayPose>("tray_pose")];
+    type Ports = PosePorts;
 
-    fn new(p: PoseOpParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: PoseOpParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let estimator = PoseEstimator::new(p.estimator)
             .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
-        let (image, mocap) = (setup.input("image")?, setup.input("mocap")?);
+        let (image, mocap) = (ports.image, ports.mocap);
         if !setup.is_wired(&image) && !setup.is_wired(&mocap) {
             return Err(OperatorError::Setup {
                 operator: setup.operator_name().into(),
                 message: "no pose source: wire `image` (a camera) or `mocap` (motion-capture poses)".into(),
             });
         }
-        Ok(Self { estimator, image, mocap, tray_pose: setup.output("tray_pose")?, seq: 0 })
+        Ok(Self { estimator, image, mocap, tray_pose: ports.tray_pose, seq: 0 })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {

@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use palmflow_api::{Input, Io, Operator, OperatorError, PortDecl, RunEnd, Setup, input};
+use palmflow_api::{Input, Io, Operator, OperatorError, RunEnd, Setup};
 use palmflow_messages::{C3Diagnostics, FrankaStatus, LcsState, SimGroundTruth, Target, TaskStatus};
 
 use crate::plots::{self, RunSeries};
@@ -73,26 +73,33 @@ impl ReportOp {
     }
 }
 
+palmflow_api::ports! {
+    /// The `ReportOp` kind's ports.
+    pub struct ReportPorts {
+        inputs {
+            status: TaskStatus,
+            target: Target => optional,
+            c3: C3Diagnostics => optional queued,
+            franka: FrankaStatus => optional,
+            truth: SimGroundTruth => optional queued,
+            state: LcsState => optional queued,
+        }
+        outputs {}
+    }
+}
+
 impl Operator for ReportOp {
     type Params = ReportParams;
-    const INPUTS: &'static [PortDecl] = &[
-        input::<TaskStatus>("status"),
-        input::<Target>("target").optional(),
-        input::<C3Diagnostics>("c3").optional().queued(),
-        input::<FrankaStatus>("franka").optional(),
-        input::<SimGroundTruth>("truth").optional().queued(),
-        input::<LcsState>("state").optional().queued(),
-    ];
-    const OUTPUTS: &'static [PortDecl] = &[];
+    type Ports = ReportPorts;
 
-    fn new(params: ReportParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(params: ReportParams, ports: Self::Ports, _setup: &mut Setup) -> Result<Self, OperatorError> {
         Ok(Self {
-            status_in: setup.input("status")?,
-            target_in: setup.input("target")?,
-            c3_in: setup.input("c3")?,
-            franka_in: setup.input("franka")?,
-            truth_in: setup.input("truth")?,
-            state_in: setup.input("state")?,
+            status_in: ports.status,
+            target_in: ports.target,
+            c3_in: ports.c3,
+            franka_in: ports.franka,
+            truth_in: ports.truth,
+            state_in: ports.state,
             log: RunLog::new(&params),
             failed: false,
         })

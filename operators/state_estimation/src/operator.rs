@@ -1,7 +1,7 @@
 //! The `state_estimation` operator (control loop): joint state and tray poses in, LCS state out.
 
 use crate::{EeKinematics, TrayFilter, TrayFilterParams, lcs_state};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{JointState, LcsState, TrayPose};
 use palmflow_model::Model;
 use serde::{Deserialize, Serialize};
@@ -47,12 +47,24 @@ pub struct StateEstimationOp {
     seq: u64,
 }
 
+palmflow_api::ports! {
+    /// The `StateEstimationOp` kind's ports.
+    pub struct StateEstimationPorts {
+        inputs {
+            joint_state: JointState,
+            tray_pose: TrayPose,
+        }
+        outputs {
+            lcs_state: LcsState,
+        }
+    }
+}
+
 impl Operator for StateEstimationOp {
     type Params = StateEstimationParams;
-    const INPUTS: &'static [PortDecl] = &[input::<JointState>("joint_state"), input::<TrayPose>("tray_pose")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<LcsState>("lcs_state")];
+    type Ports = StateEstimationPorts;
 
-    fn new(p: StateEstimationParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(p: StateEstimationParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let setup_err = |message: String| OperatorError::Setup { operator: setup.operator_name().into(), message };
         let model = Model::from_urdf_file(&setup.resolve_path(&p.urdf)).map_err(|e| {
             setup_err(format!("params.urdf `{}`: {e} (relative paths are taken from the graph file's folder)", p.urdf))
@@ -62,9 +74,9 @@ impl Operator for StateEstimationOp {
         Ok(Self {
             ee,
             filter,
-            joint_state: setup.input("joint_state")?,
-            tray_pose: setup.input("tray_pose")?,
-            out: setup.output("lcs_state")?,
+            joint_state: ports.joint_state,
+            tray_pose: ports.tray_pose,
+            out: ports.lcs_state,
             seq: 0,
         })
     }

@@ -1,7 +1,7 @@
 //! The `task` operator: LCS state in; the C3 target and the task status out.
 
 use crate::{TaskParams, TaskSequencer};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, Setup, input, output};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
 use palmflow_messages::{LcsState, TASK_MAX_TARGETS, Target, TaskOutcome, TaskStatus};
 
 impl Params for TaskParams {
@@ -27,21 +27,27 @@ pub struct TaskOp {
     seq: u64,
 }
 
+palmflow_api::ports! {
+    /// The `TaskOp` kind's ports.
+    pub struct TaskPorts {
+        inputs {
+            state: LcsState,
+        }
+        outputs {
+            target: Target,
+            status: TaskStatus,
+        }
+    }
+}
+
 impl Operator for TaskOp {
     type Params = TaskParams;
-    const INPUTS: &'static [PortDecl] = &[input::<LcsState>("state")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<Target>("target"), output::<TaskStatus>("status")];
+    type Ports = TaskPorts;
 
-    fn new(params: TaskParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(params: TaskParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let seq_fsm = TaskSequencer::new(params)
             .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
-        Ok(Self {
-            seq_fsm,
-            state: setup.input("state")?,
-            target: setup.output("target")?,
-            status: setup.output("status")?,
-            seq: 0,
-        })
+        Ok(Self { seq_fsm, state: ports.state, target: ports.target, status: ports.status, seq: 0 })
     }
 
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {

@@ -1,9 +1,7 @@
 //! The `trajectory` operator (control loop): C3 plans in, the OSC's EE setpoint of every tick out.
 
 use crate::{EeSample, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
-use palmflow_api::{
-    Input, Io, Operator, OperatorError, Output, ParamCheck, Params, PortDecl, RunEnd, Setup, input, output,
-};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, RunEnd, Setup};
 use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
 
 impl Params for TrajectoryParams {
@@ -111,19 +109,31 @@ fn to_message(c: &EeSample, hold: bool, msg: &mut EeSetpoint) {
     msg.hold = hold;
 }
 
+palmflow_api::ports! {
+    /// The `TrajectoryOp` kind's ports.
+    pub struct TrajectoryPorts {
+        inputs {
+            plan: C3Plan => optional,
+            state: LcsState,
+        }
+        outputs {
+            setpoint: EeSetpoint,
+        }
+    }
+}
+
 impl Operator for TrajectoryOp {
     type Params = TrajectoryParams;
-    const INPUTS: &'static [PortDecl] = &[input::<C3Plan>("plan").optional(), input::<LcsState>("state")];
-    const OUTPUTS: &'static [PortDecl] = &[output::<EeSetpoint>("setpoint")];
+    type Ports = TrajectoryPorts;
 
-    fn new(params: TrajectoryParams, setup: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(params: TrajectoryParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let generator = TrajectoryGenerator::new(params)
             .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
         Ok(Self {
             generator,
-            plan: setup.input("plan")?,
-            state: setup.input("state")?,
-            out: setup.output("setpoint")?,
+            plan: ports.plan,
+            state: ports.state,
+            out: ports.setpoint,
             seq: 0,
             ages: AgeHistogram::new(),
             holds: Holds::new(),
