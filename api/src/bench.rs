@@ -17,6 +17,8 @@ pub struct OperatorBench<O: Operator> {
     op: O,
     io: Io,
     started: bool,
+    /// Samples written per output so far.
+    published: Vec<u64>,
     /// Operator name, as in a graph.
     name: String,
 }
@@ -53,6 +55,7 @@ impl<O: Operator> OperatorBench<O> {
             op,
             io: Io::new(name, <O::Ports as Ports>::INPUTS, <O::Ports as Ports>::OUTPUTS),
             started: false,
+            published: vec![0; <O::Ports as Ports>::OUTPUTS.len()],
             name: name.into(),
         })
     }
@@ -84,11 +87,20 @@ impl<O: Operator> OperatorBench<O> {
         }
         let r = DynOperator::tick(&mut self.op, &mut self.io);
         self.io.inputs.iter_mut().for_each(|i| i.fresh = false);
+        // Number what was written, as the runtime does when it publishes.
+        let decls = <O::Ports as Ports>::OUTPUTS;
+        for ((slot, n), decl) in self.io.outputs.iter_mut().zip(&mut self.published).zip(decls) {
+            if slot.dirty {
+                *n += 1;
+                (decl.erased.set_seq)(&mut *slot.value, *n);
+            }
+        }
         r
     }
 
-    /// What the last tick wrote on output `output`, if it wrote it. Panics if there is no such
-    /// output of type `M`.
+    /// What the last tick wrote on output `output`, if it wrote it (numbered as the runtime
+    /// numbers a stream's samples: `seq` 1, 2, ...). Panics if there is no such output of type
+    /// `M`.
     pub fn output<M: Message>(&self, output: &str) -> Option<&M> {
         let slot = &self.io.outputs[Self::port(<O::Ports as Ports>::OUTPUTS, output, M::NAME, "output")];
         slot.dirty.then(|| slot.value.downcast_ref::<M>().expect("type checked"))

@@ -53,6 +53,8 @@ pub struct Erased {
     pub decode: fn(&[u8], &mut (dyn Any + Send)) -> Result<WireMeta, CodecError>,
     #[doc(hidden)]
     pub to_json: fn(&dyn Any) -> serde_json::Value,
+    /// [`Message::set_seq`].
+    pub set_seq: fn(&mut (dyn Any + Send), u64),
 }
 
 impl Erased {
@@ -64,6 +66,7 @@ impl Erased {
             encode: encode_erased::<M>,
             decode: decode_erased::<M>,
             to_json: to_json::<M>,
+            set_seq: set_seq::<M>,
         }
     }
 }
@@ -81,6 +84,9 @@ fn decode_erased<M: Message>(bytes: &[u8], dst: &mut (dyn Any + Send)) -> Result
     let (meta, msg) = palmflow_messages::decode::<M>(bytes)?;
     *dst.downcast_mut::<M>().expect("erased type") = msg;
     Ok(meta)
+}
+fn set_seq<M: Message>(v: &mut (dyn Any + Send), seq: u64) {
+    v.downcast_mut::<M>().expect("erased type").set_seq(seq);
 }
 fn to_json<M: Message>(v: &dyn Any) -> serde_json::Value {
     serde_json::to_value(v.downcast_ref::<M>().expect("erased type")).unwrap_or(serde_json::Value::Null)

@@ -45,10 +45,9 @@
 //!     }
 //!     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
 //!         let Some(state) = io.read(&self.ports.state) else { return Ok(()) };
-//!         let (v, stamp, seq) = (state.v, state.stamp_ns, state.seq);
+//!         let (v, stamp) = (state.v, state.stamp_ns);
 //!         let out = io.write(&self.ports.torque);
-//!         out.stamp_ns = stamp;
-//!         out.seq = seq;
+//!         out.stamp_ns = stamp; // the data's time; the runtime numbers the samples (`seq`)
 //!         for (t, v) in out.tau.iter_mut().zip(v) { *t = -self.kd * v; }
 //!         Ok(())
 //!     }

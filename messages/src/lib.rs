@@ -47,14 +47,29 @@ pub trait Message:
 {
     /// Versioned type name, e.g. `palmflow/JointState/1`.
     const NAME: &'static str;
+    /// Sets the sample's sequence number, for a type that carries one (its `seq` field): the
+    /// runtime numbers the samples of each stream 1, 2, ... as it publishes them, so operators
+    /// keep no counters of their own.
+    fn set_seq(&mut self, seq: u64) {
+        let _ = seq;
+    }
 }
 
-/// Implements [`Message`] for a type: `impl_message!(JointState, "palmflow/JointState/1");`.
+/// Implements [`Message`] for a type: `impl_message!(JointState, "palmflow/JointState/1", seq);`
+/// (`seq`: the type has a `seq: u64` field the runtime fills in; leave it out for one without).
 #[macro_export]
 macro_rules! impl_message {
     ($ty:ty, $name:expr) => {
         impl $crate::Message for $ty {
             const NAME: &'static str = $name;
+        }
+    };
+    ($ty:ty, $name:expr, seq) => {
+        impl $crate::Message for $ty {
+            const NAME: &'static str = $name;
+            fn set_seq(&mut self, seq: u64) {
+                self.seq = seq;
+            }
         }
     };
 }

@@ -106,9 +106,13 @@ impl OutPort {
         }
     }
 
-    pub(crate) fn publish(&mut self, value: &dyn Any, stamp_ns: u64) {
-        let meta = SampleMeta { seq: self.seq, stamp_ns };
+    /// Publishes `value` as the stream's next sample: numbered 1, 2, ... (the number is written
+    /// into the message too, [`palmflow_messages::Message::set_seq`]) and stamped `stamp_ns`.
+    pub(crate) fn publish(&mut self, value: &mut (dyn Any + Send), stamp_ns: u64) {
         self.seq += 1;
+        (self.erased.set_seq)(value, self.seq);
+        let value: &dyn Any = value;
+        let meta = SampleMeta { seq: self.seq, stamp_ns };
         let nonblocking = self.nonblocking;
         let push = |edge: &dyn Edge, dropped: &mut u64| {
             if !nonblocking {
@@ -292,7 +296,7 @@ impl Unit {
             for (slot, out) in m.io.outputs.iter_mut().zip(m.outs.iter_mut()) {
                 if slot.dirty {
                     slot.dirty = false;
-                    out.publish(&*slot.value, stamp);
+                    out.publish(&mut *slot.value, stamp);
                 }
             }
             if m.io.finished {
@@ -314,8 +318,8 @@ impl Unit {
             }
             if timing.last_publish.elapsed() >= Duration::from_millis(100) {
                 timing.last_publish = Instant::now();
-                let diag = timing.diag.clone();
-                timing.port.publish(&diag, t);
+                let mut diag = timing.diag.clone();
+                timing.port.publish(&mut diag, t);
             }
         }
         Ok(())
@@ -538,10 +542,10 @@ mod tests {
             };
             locked_rx.recv().unwrap();
             let t = Instant::now();
-            port.publish(&LoopDiagnostics::default(), 1);
+            port.publish(&mut LoopDiagnostics::default(), 1);
             let waited = t.elapsed();
             holder.join().unwrap();
-            port.publish(&LoopDiagnostics::default(), 2);
+            port.publish(&mut LoopDiagnostics::default(), 2);
             let queued = edge.q.lock().unwrap().items.len();
             (waited, port.busy_dropped, queued)
         };

@@ -330,7 +330,6 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             units[lu].deps.push((unit_of[p], false));
             let mut port =
                 OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
-            port.seq = 0;
             // A realtime loop never waits on a consumer's queue (see OutPort::nonblocking).
             port.nonblocking = !lockstep;
             for m in units[lu].members.iter_mut() {

@@ -54,7 +54,7 @@ pub struct ToyPlant {
     p: PlantParams,
     q: [f64; 7],
     v: [f64; 7],
-    seq: u64,
+    ticks: u64,
     torque: Input<JointTorque>,
     state: Output<JointState>,
 }
@@ -77,10 +77,10 @@ impl Operator for ToyPlant {
     const CLOCK_SOURCE: bool = true;
     fn new(p: PlantParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.clock_source(Duration::from_secs_f64(p.dt_s));
-        Ok(ToyPlant { q: p.q0, v: [0.0; 7], p, seq: 0, torque: ports.torque, state: ports.joint_state })
+        Ok(ToyPlant { q: p.q0, v: [0.0; 7], p, ticks: 0, torque: ports.torque, state: ports.joint_state })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        if self.seq > 0 {
+        if self.ticks > 0 {
             let tau = io.read(&self.torque).map(|t| t.tau).unwrap_or([0.0; 7]);
             for j in 0..7 {
                 self.v[j] += self.p.dt_s * (tau[j] - self.p.damping * self.v[j]);
@@ -90,10 +90,9 @@ impl Operator for ToyPlant {
         let now = io.now_ns();
         let out = io.write(&self.state);
         out.stamp_ns = now;
-        out.seq = self.seq;
         out.q = self.q;
         out.v = self.v;
-        self.seq += 1;
+        self.ticks += 1;
         Ok(())
     }
 }
@@ -123,10 +122,9 @@ impl Operator for ToyEstimator {
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(js) = io.read(&self.js) else { return Ok(()) };
-        let (q, v, stamp, seq) = (js.q, js.v, js.stamp_ns, js.seq);
+        let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
         let x = io.write(&self.out);
         x.stamp_ns = stamp;
-        x.seq = seq;
         x.x[..7].copy_from_slice(&q);
         x.x[7..14].copy_from_slice(&v);
         Ok(())
@@ -182,7 +180,7 @@ impl Operator for ToyCtrl {
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(x) = io.read(&self.state) else { return Ok(()) };
-        let (x, stamp, seq) = (x.x, x.stamp_ns, x.seq);
+        let (x, stamp) = (x.x, x.stamp_ns);
         let mut target = [0.0; 7];
         if let Some(plan) = io.read(&self.plan) {
             if let Some(k) = plan.x.first() {
@@ -192,7 +190,6 @@ impl Operator for ToyCtrl {
         let (kp, kd) = (self.p.kp, self.p.kd);
         let out = io.write(&self.torque);
         out.stamp_ns = stamp;
-        out.seq = seq;
         for j in 0..7 {
             out.tau[j] = kp * (target[j] - x[j]) - kd * x[7 + j];
         }
@@ -225,7 +222,7 @@ impl Operator for ToyRelay {
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(t) = io.read(&self.tin) else { return Ok(()) };
-        let t = JointTorque { stamp_ns: t.stamp_ns, seq: t.seq, tau: t.tau };
+        let t = JointTorque { stamp_ns: t.stamp_ns, tau: t.tau, ..Default::default() };
         *io.write(&self.tout) = t;
         Ok(())
     }
@@ -263,7 +260,6 @@ impl Params for PlannerParams {
 pub struct ToyPlanner {
     p: PlannerParams,
     rng: u64,
-    seq: u64,
     state: Input<LcsState>,
     plan: Output<C3Plan>,
 }
@@ -285,7 +281,7 @@ impl Operator for ToyPlanner {
     fn new(p: PlannerParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.set_latency(Duration::from_secs_f64(p.latency_s));
         let rng = crate::exec::wall_ns() | 1;
-        Ok(ToyPlanner { p, rng, seq: 0, state: ports.state, plan: ports.plan })
+        Ok(ToyPlanner { p, rng, state: ports.state, plan: ports.plan })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(x) = io.read(&self.state) else { return Ok(()) };
@@ -298,11 +294,9 @@ impl Operator for ToyPlanner {
         std::thread::sleep(Duration::from_secs_f64(work));
         let n = self.p.knots as usize;
         let now = io.now_ns();
-        let (amp, seq) = (self.p.amplitude, self.seq);
-        self.seq += 1;
+        let amp = self.p.amplitude;
         let plan = io.write(&self.plan);
         plan.stamp_ns = stamp;
-        plan.seq = seq;
         plan.t0_ns = now;
         plan.dt_s = 0.01;
         plan.n_knots = n as u32;
@@ -340,10 +334,11 @@ impl Params for SourceParams {
     }
 }
 
-/// Periodic source of joint states with `seq = 0, 1, ...` and `q[0] = seq`.
+/// Periodic source of `count` joint states with `q[0] = 0, 1, ...` (the runtime numbers them
+/// `seq = 1, 2, ...`).
 pub struct ToySource {
     count: u64,
-    seq: u64,
+    sent: u64,
     out: Output<JointState>,
 }
 palmflow_api::ports! {
@@ -361,18 +356,17 @@ impl Operator for ToySource {
     type Ports = ToySourcePorts;
     fn new(p: SourceParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.set_period(Duration::from_secs_f64(p.period_s));
-        Ok(ToySource { count: p.count, seq: 0, out: ports.out })
+        Ok(ToySource { count: p.count, sent: 0, out: ports.out })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now = io.now_ns();
-        let seq = self.seq;
+        let k = self.sent;
         let o = io.write(&self.out);
         o.stamp_ns = now;
-        o.seq = seq;
-        o.q[0] = seq as f64;
-        o.q[1] = (seq as f64 * 0.01).sin();
-        self.seq += 1;
-        if self.seq >= self.count {
+        o.q[0] = k as f64;
+        o.q[1] = (k as f64 * 0.01).sin();
+        self.sent += 1;
+        if self.sent >= self.count {
             io.finish();
         }
         Ok(())
@@ -423,7 +417,8 @@ impl Operator for ToyGain {
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let Some(i) = io.read_fresh(&self.inp) else { return Ok(()) };
-        let mut v = JointState { stamp_ns: i.stamp_ns, seq: i.seq, q: i.q, v: i.v, tau_measured: i.tau_measured };
+        let mut v =
+            JointState { stamp_ns: i.stamp_ns, q: i.q, v: i.v, tau_measured: i.tau_measured, ..Default::default() };
         for q in &mut v.q {
             *q *= self.gain;
         }

@@ -55,7 +55,7 @@ fn list_echo_hz_record_from_other_processes() {
     }
     for x in &lines {
         assert_eq!(x["type"], "palmflow/JointState/1");
-        assert_eq!(x["value"]["q"][0].as_f64().unwrap(), 3.0 * x["value"]["seq"].as_f64().unwrap());
+        assert_eq!(x["value"]["q"][0].as_f64().unwrap(), 3.0 * (x["value"]["seq"].as_f64().unwrap() - 1.0));
     }
 
     let hz = finish(hz);
@@ -83,7 +83,7 @@ fn list_echo_hz_record_from_other_processes() {
             "pipe/src/out" => n_src += 1,
             "pipe/gain/out" => {
                 n_gain += 1;
-                assert_eq!(v["q"][0].as_f64().unwrap(), 3.0 * v["seq"].as_f64().unwrap());
+                assert_eq!(v["q"][0].as_f64().unwrap(), 3.0 * (v["seq"].as_f64().unwrap() - 1.0));
             }
             t => panic!("unexpected topic {t}"),
         }

@@ -36,7 +36,7 @@ fn realtime_recording_holds_every_sample() {
     for (topic, msgs) in &per_topic {
         assert_eq!(msgs.len(), 3000, "{topic}: every sample recorded");
         for (i, (seq, _, _)) in msgs.iter().enumerate() {
-            assert_eq!(*seq, i as u64, "{topic}: in order, none lost");
+            assert_eq!(*seq, i as u64 + 1, "{topic}: in order, none lost (numbered from 1)");
         }
         assert!(msgs.windows(2).all(|w| w[0].1 <= w[1].1), "{topic}: log times do not go back");
     }

@@ -185,7 +185,6 @@ pub struct SimOp {
     ground_truth: Output<SimGroundTruth>,
     image: Output<Image>,
     mocap: Output<TrayPose>,
-    seq: u64,
     started: bool,
 }
 
@@ -264,7 +263,6 @@ impl Operator for SimOp {
             ground_truth: ports.ground_truth,
             image: ports.image,
             mocap: ports.mocap,
-            seq: 0,
             started: false,
         })
     }
@@ -303,15 +301,12 @@ impl Operator for SimOp {
             self.sim.step(&self.tau);
         }
         self.started = true;
-        self.seq += 1;
-        let seq = self.seq;
         // Before the first step the arm is held by `self.tau` (its gravity torque): that is what
         // the joints measure, and where franka_io's torque-rate limit starts from.
         let tau_m = if first { self.tau } else { self.sim.tau_measured() };
         let (q, v) = (self.sim.q(), self.sim.v());
         let js = io.write(&self.joint_state);
         js.stamp_ns = now_ns;
-        js.seq = seq;
         js.q = q;
         js.v = v;
         js.tau_measured = tau_m;
@@ -326,7 +321,6 @@ impl Operator for SimOp {
         let pairs = self.sim.contact_pairs();
         let gt = io.write(&self.ground_truth);
         gt.stamp_ns = now_ns;
-        gt.seq = seq;
         gt.p_tray = p_tray;
         gt.q_tray_wxyz = q_wxyz;
         gt.v_tray = v_tray.into();
@@ -354,7 +348,6 @@ impl Operator for SimOp {
             self.next_mocap_ns = now_ns + period;
             let m = io.write(&self.mocap);
             m.stamp_ns = now_ns;
-            m.seq = seq;
             m.p = p_tray;
             m.q_wxyz = q_wxyz;
             m.valid = true;
@@ -365,7 +358,6 @@ impl Operator for SimOp {
             if let Some(frame) = frame {
                 let out = io.write(&self.image);
                 out.stamp_ns = frame.capture_ns;
-                out.seq = frame.index;
                 out.width = frame.image.width;
                 out.height = frame.image.height;
                 out.data.clear();

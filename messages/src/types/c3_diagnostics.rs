@@ -15,4 +15,4 @@ pub struct C3Diagnostics {
     /// Outcome of this solve.
     pub status: SolveStatus,
 }
-impl_message!(C3Diagnostics, "palmflow/C3Diagnostics/1");
+impl_message!(C3Diagnostics, "palmflow/C3Diagnostics/1", seq);

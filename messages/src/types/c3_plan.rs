@@ -5,7 +5,7 @@ use crate::{LCS_STATE_DIM, SolveStatus, impl_message};
 pub struct C3Plan {
     /// Time of the state the plan was solved from, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Time of knot 0, ns.
     pub t0_ns: u64,
@@ -29,4 +29,4 @@ pub struct C3Plan {
     /// Outcome of the solve.
     pub status: SolveStatus,
 }
-impl_message!(C3Plan, "palmflow/C3Plan/1");
+impl_message!(C3Plan, "palmflow/C3Plan/1", seq);

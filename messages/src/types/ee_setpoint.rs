@@ -7,7 +7,7 @@ use crate::impl_message;
 pub struct EeSetpoint {
     /// Time of the tick it is for, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// EE position, m, world.
     pub p: [f64; 3],
@@ -20,4 +20,4 @@ pub struct EeSetpoint {
     /// True when this is a hold (no plan yet, or the plan expired): `p` held, `v`, `a`, `f` zero.
     pub hold: bool,
 }
-impl_message!(EeSetpoint, "palmflow/EeSetpoint/1");
+impl_message!(EeSetpoint, "palmflow/EeSetpoint/1", seq);

@@ -5,7 +5,7 @@ use crate::impl_message;
 pub struct Image {
     /// Capture time, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Width, pixels.
     pub width: u32,
@@ -14,4 +14,4 @@ pub struct Image {
     /// Pixels, row-major, one byte each.
     pub data: Vec<u8>,
 }
-impl_message!(Image, "palmflow/Image/1");
+impl_message!(Image, "palmflow/Image/1", seq);

@@ -8,7 +8,7 @@ pub const N_JOINTS: usize = 7;
 pub struct JointState {
     /// Measurement time, ns (sim time in lockstep graphs).
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Joint positions, rad (7).
     pub q: [f64; N_JOINTS],
@@ -17,4 +17,4 @@ pub struct JointState {
     /// Measured joint torques, N m (7).
     pub tau_measured: [f64; N_JOINTS],
 }
-impl_message!(JointState, "palmflow/JointState/1");
+impl_message!(JointState, "palmflow/JointState/1", seq);

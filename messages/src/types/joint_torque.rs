@@ -5,9 +5,9 @@ use crate::{N_JOINTS, impl_message};
 pub struct JointTorque {
     /// Time of the state this command answers, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Joint torques, N m (7).
     pub tau: [f64; N_JOINTS],
 }
-impl_message!(JointTorque, "palmflow/JointTorque/1");
+impl_message!(JointTorque, "palmflow/JointTorque/1", seq);

@@ -91,12 +91,12 @@ impl LcsParts for [f64; lcs::NX] {
 pub struct LcsState {
     /// Time of the joint state it was estimated from, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// The 19-dimensional state.
     pub x: [f64; LCS_STATE_DIM],
 }
-impl_message!(LcsState, "palmflow/LcsState/1");
+impl_message!(LcsState, "palmflow/LcsState/1", seq);
 
 #[cfg(test)]
 mod tests {

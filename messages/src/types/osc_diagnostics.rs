@@ -5,7 +5,7 @@ use crate::{N_JOINTS, SolveStatus, impl_message};
 pub struct OscDiagnostics {
     /// Time of the state, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// QP outcome.
     pub status: SolveStatus,
@@ -20,4 +20,4 @@ pub struct OscDiagnostics {
     /// True while the setpoint is a hold (no plan yet, or it expired), or there is none.
     pub hold: bool,
 }
-impl_message!(OscDiagnostics, "palmflow/OscDiagnostics/1");
+impl_message!(OscDiagnostics, "palmflow/OscDiagnostics/1", seq);

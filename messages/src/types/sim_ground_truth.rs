@@ -42,7 +42,7 @@ pub struct SimContact {
 pub struct SimGroundTruth {
     /// Sim time, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Tray position, m, world.
     pub p_tray: [f64; 3],
@@ -59,4 +59,4 @@ pub struct SimGroundTruth {
     /// Pairs in contact that did not fit in `contacts`.
     pub contacts_omitted: u32,
 }
-impl_message!(SimGroundTruth, "palmflow/SimGroundTruth/2");
+impl_message!(SimGroundTruth, "palmflow/SimGroundTruth/2", seq);

@@ -5,7 +5,7 @@ use crate::{LCS_STATE_DIM, impl_message};
 pub struct Target {
     /// Time of the state the sequencer decided on, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Desired LCS state (layout of [`crate::LcsState`]; `x_des[3..7]` is the tray's target
     /// orientation, w x y z).
@@ -24,4 +24,4 @@ pub struct Target {
     /// position without pushing (no contact plan, no force), leaving the tray where it lies.
     pub release: bool,
 }
-impl_message!(Target, "palmflow/Target/3");
+impl_message!(Target, "palmflow/Target/3", seq);

@@ -8,7 +8,7 @@ pub const TASK_MAX_TARGETS: usize = 8;
 pub struct TaskStatus {
     /// Time of the state it judged, ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Cycle being run, 0-based (the task's `cycles` repeat the target sequence without reset).
     pub cycle: u32,
@@ -58,4 +58,4 @@ pub enum TaskOutcome {
     /// is stopped, as the paper's authors stopped theirs.
     EeLeftWorkspace,
 }
-impl_message!(TaskStatus, "palmflow/TaskStatus/4");
+impl_message!(TaskStatus, "palmflow/TaskStatus/4", seq);

@@ -5,7 +5,7 @@ use crate::impl_message;
 pub struct TrayPose {
     /// Capture time (not arrival time), ns.
     pub stamp_ns: u64,
-    /// Sequence number of the producer.
+    /// Sample number on its stream (1, 2, ...), set by the runtime as it publishes.
     pub seq: u64,
     /// Tray position in world, m.
     pub p: [f64; 3],
@@ -14,4 +14,4 @@ pub struct TrayPose {
     /// False when no tag was detected in the image.
     pub valid: bool,
 }
-impl_message!(TrayPose, "palmflow/TrayPose/1");
+impl_message!(TrayPose, "palmflow/TrayPose/1", seq);

@@ -76,7 +76,6 @@ pub struct C3Op {
     plan: Output<C3Plan>,
     diagnostics: Output<C3Diagnostics>,
     last_solve_s: f64,
-    seq: u64,
     failures: u64,
 }
 
@@ -122,7 +121,6 @@ impl Operator for C3Op {
             target: ports.target,
             plan: ports.plan,
             diagnostics: ports.diagnostics,
-            seq: 0,
             failures: 0,
         })
     }
@@ -143,7 +141,6 @@ impl Operator for C3Op {
         };
         let wall_s = started.elapsed().as_secs_f64();
         self.last_solve_s = wall_s;
-        self.seq += 1;
         let status = match &result {
             Ok(plan) => plan_status(&plan.status),
             Err(_) => PlanStatus::BadInput,
@@ -155,7 +152,6 @@ impl Operator for C3Op {
         self.failures += plan.is_none() as u64;
         let d = io.write(&self.diagnostics);
         d.stamp_ns = t_state_ns;
-        d.seq = self.seq;
         d.wall_solve_s = wall_s;
         d.failures = self.failures;
         d.status = status;
@@ -164,7 +160,6 @@ impl Operator for C3Op {
         let t0_ns = io.ns_at(plan.t0_s);
         let msg = io.write(&self.plan);
         msg.stamp_ns = t_state_ns;
-        msg.seq = self.seq;
         msg.t0_ns = t0_ns;
         msg.dt_s = plan.dt_s;
         // Knots 0..=N: the final state gets the last input (the plan ends there).

@@ -21,13 +21,10 @@
 //!
 //! In simulation the torque is the full joint torque (gravity included): the simulated robot adds
 //! no gravity compensation, unlike the real one (whose backend subtracts the model's gravity before
-//! sending). [`SimFranka`] couples a [`Limiter`] with a [`palmflow_sim::Sim`]: one [`SimFranka::cycle`]
-//! = limit the command, step the simulator 1 ms, return the joint state (q, v, measured torque).
+//! sending).
 
 pub mod limiter;
 #[cfg(feature = "operator")]
 pub mod operator;
-pub mod sim_backend;
 
 pub use limiter::{CycleReport, FrankaIoError, FrankaLimits, LimitCounters, Limiter, NJ};
-pub use sim_backend::{JointState, SimFranka};

@@ -96,7 +96,6 @@ impl Operator for FrankaIoOp {
         let c = *limiter.counters();
         let out = io.write(&self.torque_cmd);
         out.stamp_ns = stamp;
-        out.seq = c.cycles;
         out.tau = tau;
         let s = io.write(&self.status);
         s.stamp_ns = stamp;

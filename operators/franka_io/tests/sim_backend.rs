@@ -2,8 +2,39 @@
 
 use std::path::Path;
 
-use palmflow_franka_io::{FrankaLimits, SimFranka};
+use palmflow_franka_io::{CycleReport, FrankaLimits, LimitCounters, Limiter, NJ};
 use palmflow_sim::Sim;
+
+/// A [`Sim`] driven through a [`Limiter`], one 1 ms cycle at a time.
+struct SimFranka {
+    sim: Sim,
+    limiter: Limiter,
+}
+
+/// The measured state after a cycle.
+struct Measured {
+    q: [f64; NJ],
+    tau_measured: [f64; NJ],
+}
+
+impl SimFranka {
+    fn new(sim: Sim, limits: FrankaLimits, tau_initial: &[f64; NJ]) -> Option<SimFranka> {
+        Some(SimFranka { sim, limiter: Limiter::new(limits, tau_initial).ok()? })
+    }
+    /// Limit `cmd` (None: no command arrived), step the simulator, return what the joints measure.
+    fn cycle(&mut self, cmd: Option<&[f64; NJ]>) -> (Measured, CycleReport) {
+        let v = self.sim.v();
+        let (tau, rep) = self.limiter.apply(cmd, &v);
+        self.sim.step(&tau);
+        (Measured { q: self.sim.q(), tau_measured: self.sim.tau_measured() }, rep)
+    }
+    fn sim(&self) -> &Sim {
+        &self.sim
+    }
+    fn counters(&self) -> &LimitCounters {
+        self.limiter.counters()
+    }
+}
 
 fn franka() -> (SimFranka, [f64; 7]) {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/scenes/tray_supports.yaml");

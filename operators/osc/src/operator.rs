@@ -86,7 +86,6 @@ pub struct OscOp {
     task: Input<TaskStatus>,
     torque: Output<JointTorque>,
     diagnostics: Output<OscDiagnostics>,
-    seq: u64,
 }
 
 /// The OSC's reference of a setpoint message (its one converter; the OSC judges the values),
@@ -147,7 +146,6 @@ impl Operator for OscOp {
             task,
             torque: ports.torque,
             diagnostics: ports.diagnostics,
-            seq: 0,
         })
     }
 
@@ -159,15 +157,12 @@ impl Operator for OscOp {
         let reached = io.read(&self.task).map_or(0, |s| s.reached_ns.iter().filter(|r| r.is_some()).count() as u32);
         self.active = scheduled(&self.after_targets, reached);
         let out = *self.oscs[self.active].tick(&state, r.as_ref());
-        self.seq += 1;
         let tq = io.write(&self.torque);
         tq.stamp_ns = stamp;
-        tq.seq = self.seq;
         tq.tau = out.tau;
         let d = &out.diagnostics;
         let dm = io.write(&self.diagnostics);
         dm.stamp_ns = stamp;
-        dm.seq = self.seq;
         dm.status = match out.status {
             OscStatus::Solved => SolveStatus::Solved,
             OscStatus::QpFailed => SolveStatus::NumericalError,

@@ -43,7 +43,6 @@ pub struct PoseOp {
     image: Input<Image>,
     mocap: Input<TrayPose>,
     tray_pose: Output<TrayPose>,
-    seq: u64,
 }
 
 palmflow_api::ports! {
@@ -74,7 +73,7 @@ impl Operator for PoseOp {
                 message: "no pose source: wire `image` (a camera) or `mocap` (motion-capture poses)".into(),
             });
         }
-        Ok(Self { estimator, image, mocap, tray_pose: ports.tray_pose, seq: 0 })
+        Ok(Self { estimator, image, mocap, tray_pose: ports.tray_pose })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -95,10 +94,8 @@ impl Operator for PoseOp {
         } else {
             return Ok(());
         };
-        self.seq += 1;
         let out = io.write(&self.tray_pose);
         out.stamp_ns = est.stamp_ns;
-        out.seq = self.seq;
         out.p = est.p;
         out.q_wxyz = est.q_wxyz;
         out.valid = est.status.is_accepted();

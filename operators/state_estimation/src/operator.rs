@@ -44,7 +44,6 @@ pub struct StateEstimationOp {
     joint_state: Input<JointState>,
     tray_pose: Input<TrayPose>,
     out: Output<LcsState>,
-    seq: u64,
 }
 
 palmflow_api::ports! {
@@ -71,14 +70,7 @@ impl Operator for StateEstimationOp {
         })?;
         let ee = EeKinematics::new(model, &p.ee_frame).map_err(|e| setup_err(format!("params.ee_frame: {e}")))?;
         let filter = TrayFilter::new(p.tray_filter).map_err(|e| setup_err(e.to_string()))?;
-        Ok(Self {
-            ee,
-            filter,
-            joint_state: ports.joint_state,
-            tray_pose: ports.tray_pose,
-            out: ports.lcs_state,
-            seq: 0,
-        })
+        Ok(Self { ee, filter, joint_state: ports.joint_state, tray_pose: ports.tray_pose, out: ports.lcs_state })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -97,10 +89,8 @@ impl Operator for StateEstimationOp {
         if !x.iter().all(|v| v.is_finite()) {
             return Ok(()); // never feed C3 a NaN; the last good state stays published
         }
-        self.seq += 1;
         let out = io.write(&self.out);
         out.stamp_ns = stamp;
-        out.seq = self.seq;
         out.x = x;
         Ok(())
     }

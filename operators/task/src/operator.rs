@@ -24,7 +24,6 @@ pub struct TaskOp {
     state: Input<LcsState>,
     target: Output<Target>,
     status: Output<TaskStatus>,
-    seq: u64,
 }
 
 palmflow_api::ports! {
@@ -47,7 +46,7 @@ impl Operator for TaskOp {
     fn new(params: TaskParams, ports: Self::Ports, setup: &mut Setup) -> Result<Self, OperatorError> {
         let seq_fsm = TaskSequencer::new(params)
             .map_err(|e| OperatorError::Setup { operator: setup.operator_name().into(), message: e.to_string() })?;
-        Ok(Self { seq_fsm, state: ports.state, target: ports.target, status: ports.status, seq: 0 })
+        Ok(Self { seq_fsm, state: ports.state, target: ports.target, status: ports.status })
     }
 
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -66,7 +65,6 @@ impl Operator for TaskOp {
         let now_ns = io.now_ns();
         let Some(x) = io.read_fresh(&self.state).map(|s| s.x) else { return Ok(()) };
         let out = *self.seq_fsm.update(io.secs(now_ns), &x);
-        self.seq += 1;
         // The target given: the retry's, or target `phase` of the cycle (the last while settling).
         let p = self.seq_fsm.params();
         let last = p.targets.len() - 1;
@@ -76,7 +74,6 @@ impl Operator for TaskOp {
         };
         let t = io.write(&self.target);
         t.stamp_ns = now_ns;
-        t.seq = self.seq;
         t.x_des = out.x_des;
         t.cycle = out.cycle;
         t.phase = out.phase.min(last) as u32;
@@ -89,7 +86,6 @@ impl Operator for TaskOp {
         let succeeded_ns = ns(out.succeeded_at_s);
         let s = io.write(&self.status);
         s.stamp_ns = now_ns;
-        s.seq = self.seq;
         s.cycle = out.cycle;
         s.phase = out.phase as u32;
         for (dst, r) in s.reached_ns.iter_mut().zip(reached_ns) {

@@ -95,7 +95,6 @@ pub struct TrajectoryOp {
     plan: Input<C3Plan>,
     state: Input<LcsState>,
     out: Output<EeSetpoint>,
-    seq: u64,
     ages: AgeHistogram,
     holds: Holds,
 }
@@ -134,7 +133,6 @@ impl Operator for TrajectoryOp {
             plan: ports.plan,
             state: ports.state,
             out: ports.setpoint,
-            seq: 0,
             ages: AgeHistogram::new(),
             holds: Holds::new(),
         })
@@ -156,10 +154,8 @@ impl Operator for TrajectoryOp {
         let command = self.generator.update(now, p_ee);
         let hold = self.generator.mode() != TrajectoryMode::Tracking;
         self.holds.at(now, self.generator.mode() == TrajectoryMode::Expired);
-        self.seq += 1;
         let msg = io.write(&self.out);
         msg.stamp_ns = now_ns;
-        msg.seq = self.seq;
         to_message(&command, hold, msg);
         Ok(())
     }

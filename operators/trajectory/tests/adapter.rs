@@ -44,6 +44,7 @@ fn the_adapter_holds_tracks_expires_and_reports_with_the_api_alone() {
     b.tick(2 * MS).unwrap();
     let s = b.output::<EeSetpoint>("setpoint").expect("a setpoint every tick with a state").clone();
     assert!(s.hold && s.p == p_ee && s.v == [0.0; 3] && s.f == [0.0; 3], "{s:?}");
+    assert_eq!(s.seq, 1, "the first sample on the stream, numbered by the runtime's rules");
 
     // A plan: tracked, with the EE's weight taken out of C3's force (it includes holding the EE).
     b.set("plan", &plan(p_ee, 2 * MS, 60 * MS), 3 * MS);
@@ -55,6 +56,7 @@ fn the_adapter_holds_tracks_expires_and_reports_with_the_api_alone() {
     b.tick(200 * MS).unwrap();
     let s = b.output::<EeSetpoint>("setpoint").unwrap().clone();
     assert!(!s.hold && s.p[0] < p_ee[0] - 0.005, "{s:?}");
+    assert_eq!(s.seq, 3);
 
     // A plan with a NaN is refused at the door; past the plan-age limit the trajectory holds.
     let mut bad = plan(p_ee, 250 * MS, 300 * MS);

@@ -103,7 +103,7 @@ pub fn run_pipeline_env(
 pub fn check_pipeline_output(lines: &[(u64, f64, f64)], count: u64, gain: f64) {
     assert_eq!(lines.len() as u64, count, "every sample arrives");
     for (i, (seq, q0, _)) in lines.iter().enumerate() {
-        assert_eq!(*seq, i as u64, "in order, none lost or duplicated");
+        assert_eq!(*seq, i as u64 + 1, "in order, none lost or duplicated (the runtime numbers samples 1, 2, ...)");
         assert_eq!(*q0, gain * i as f64, "transformed");
     }
 }
