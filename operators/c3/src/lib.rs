@@ -51,7 +51,6 @@ pub mod qp;
 pub mod riccati;
 pub mod scene;
 pub mod scene_file;
-pub mod target;
 
 pub use admm::SolveStatus;
 pub use controller::{C3Controller, Plan};

@@ -5,7 +5,10 @@
 use palmflow_alloc_count::{Counting, allocations};
 
 use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
-use palmflow_c3::target::tray_target;
+#[path = "support/target.rs"]
+#[allow(dead_code)]
+mod target;
+use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
 
 #[global_allocator]
@@ -33,7 +36,7 @@ fn warm_c3plus_step_with_the_riccati_backend_allocates_nothing() {
         x[12] = 0.5 * v;
         states.push(x);
     }
-    let targets: Vec<_> = states.iter().map(|x| tray_target(&[0.45, 0.0, 0.485], x, 0.6).unwrap()).collect();
+    let targets: Vec<_> = states.iter().map(|x| tray_target(&[0.45, 0.0, 0.485], x, 0.6)).collect();
     for (i, x) in states.iter().enumerate() {
         c.step(x, &targets[i], 0.01 * i as f64, 0.002).unwrap();
     }

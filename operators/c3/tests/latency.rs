@@ -3,7 +3,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::C3Params;
-use palmflow_c3::target::tray_target;
+#[path = "support/target.rs"]
+#[allow(dead_code)]
+mod target;
+use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
 
 fn setup() -> (C3Controller, Vec<f64>, [f64; 19]) {
@@ -14,7 +17,7 @@ fn setup() -> (C3Controller, Vec<f64>, [f64; 19]) {
     x[0..3].copy_from_slice(&[0.55, 0.0, 0.45]);
     x[3] = 1.0;
     x[7..10].copy_from_slice(&[0.7, 0.0, 0.485]);
-    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6).unwrap();
+    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6);
     (c, x, xd)
 }
 

@@ -12,7 +12,10 @@ use nalgebra::{DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
 use palmflow_c3::dynamics::{self, NX};
 use palmflow_c3::lcs::LcsFactory;
 use palmflow_c3::params::{C3Params, ProjectionKind};
-use palmflow_c3::target::tray_target_for;
+#[path = "support/target.rs"]
+#[allow(dead_code)]
+mod target;
+use target::tray_target_for;
 use palmflow_c3::{C3Controller, C3Error, ObjectModel, Payload, PlantModel, Scene, SceneKind, TrayInertia};
 
 fn root() -> PathBuf {
@@ -314,7 +317,7 @@ fn c3_holding_the_modelled_stack_plans_for_its_weight() {
         x[0..3].copy_from_slice(&[0.45, 0.0, 0.6 - 0.011 - 0.005]);
         x[3] = 1.0;
         x[7..10].copy_from_slice(&[0.45, 0.0, 0.6]);
-        let xd = tray_target_for(&model, &[0.45, 0.0, 0.6], &x, p.q_ee_max[0]).unwrap();
+        let xd = tray_target_for(&model, &[0.45, 0.0, 0.6], &x, p.q_ee_max[0]);
         let mut u = 0.0;
         for _ in 0..12 {
             let plan = c.step(&x, &xd, 0.0, 0.0).unwrap();

@@ -4,7 +4,10 @@
 
 use palmflow_c3::lcs::LcsFactory;
 use palmflow_c3::params::{C3Params, ProjectionKind};
-use palmflow_c3::target::tray_target;
+#[path = "support/target.rs"]
+#[allow(dead_code)]
+mod target;
+use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
 
 fn params() -> C3Params {
@@ -26,7 +29,7 @@ fn zero_object_velocity_zeroes_exactly_the_tray_velocity_of_x0_and_of_the_lcs_po
     x[16..19].copy_from_slice(&[0.1, 0.2, -0.05]); // v_w_tray
     let mut x_zeroed = x.clone();
     x_zeroed[13..19].fill(0.0);
-    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6).unwrap();
+    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6);
     for zero in [false, true] {
         let mut p = params();
         p.zero_object_velocity = zero;

@@ -4,7 +4,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::{C3Params, ProjectionKind};
-use palmflow_c3::target::tray_target;
+#[path = "support/target.rs"]
+#[allow(dead_code)]
+mod target;
+use target::tray_target;
 use palmflow_c3::{C3Controller, C3Error, Scene};
 
 // The paper's bodies (Table II), written out: EE 0.37 kg, palm 5 mm above the disk centre; tray
@@ -41,7 +44,7 @@ fn first_planned_ee_motion_goes_towards_the_trays_underside() {
         let mut c = C3Controller::new(p.clone(), Scene::tray_supports()).unwrap();
         // Table I initial state, at rest; first target.
         let x = state([0.55, 0.0, 0.45], [0.7, 0.0, 0.485]);
-        let xd = tray_target(&[0.45, 0.0, 0.485], &x, p.q_ee_max[0]).unwrap();
+        let xd = tray_target(&[0.45, 0.0, 0.485], &x, p.q_ee_max[0]);
         assert!((xd[0] - 0.45).abs() < 1e-12 && (xd[2] - 0.469).abs() < 1e-12, "EE target rule");
         let plan = c.step(&x, &xd, 0.0, 0.0).unwrap();
         assert!(plan.status.has_plan(), "{proj:?}: {:?}", plan.status);
@@ -66,7 +69,7 @@ fn tray_on_the_palm_at_the_second_target_needs_the_combined_weight() {
         let mut c = C3Controller::new(p.clone(), Scene::tray_supports()).unwrap();
         // Tray resting on the palm (gap 0) at the second target, at rest.
         let x = state([0.45, 0.0, 0.6 - 0.5 * TRAY_HEIGHT - EE_PALM_OFFSET], [0.45, 0.0, 0.6]);
-        let xd = tray_target(&[0.45, 0.0, 0.6], &x, p.q_ee_max[0]).unwrap();
+        let xd = tray_target(&[0.45, 0.0, 0.6], &x, p.q_ee_max[0]);
         // A running controller: its input-change reference is the previous solve's input.
         let mut uz = 0.0;
         for _ in 0..3 {
@@ -85,7 +88,7 @@ fn bad_states_are_errors_and_plans_stay_finite() {
     let p = params(ProjectionKind::C3Plus);
     let mut c = C3Controller::new(p.clone(), Scene::tray_supports()).unwrap();
     let x = state([0.55, 0.0, 0.45], [0.7, 0.0, 0.485]);
-    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6).unwrap();
+    let xd = tray_target(&[0.45, 0.0, 0.485], &x, 0.6);
     let mut bad = x.clone();
     bad[4] = f64::NAN;
     assert!(matches!(c.step(&bad, &xd, 0.0, 0.0), Err(C3Error::NonFiniteState { index: 4, .. })));

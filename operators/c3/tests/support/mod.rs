@@ -10,6 +10,9 @@
 
 pub mod clarabel_bb;
 pub mod old_miqp;
+pub mod target;
+
+use target::tray_target;
 
 use nalgebra::{DMatrix, DVector};
 use palmflow_c3::admm::AdmmOptions;
@@ -18,7 +21,6 @@ use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
 use palmflow_c3::projection::MiqpProjection;
 use palmflow_c3::qp::{QpInput, QpSolution, QpStatus};
 use palmflow_c3::riccati::RiccatiQp;
-use palmflow_c3::target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
 
 /// The paper's tray parameters (params/c3_tray.yaml).
@@ -58,7 +60,7 @@ pub fn states() -> Vec<(Vec<f64>, [f64; 19])> {
             x[3] = 1.0 / n;
             x[4] = a / n;
             x[5] = b / n;
-            let xd = tray_target(&target, &x, 0.6).unwrap();
+            let xd = tray_target(&target, &x, 0.6);
             out.push((x, xd));
         }
     }
