@@ -8,8 +8,8 @@ use palmflow_c3::params::{C3Params, ProjectionKind, QpBackend};
 #[path = "support/target.rs"]
 #[allow(dead_code)]
 mod target;
-use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
+use target::tray_target;
 
 #[global_allocator]
 static A: Counting = Counting;

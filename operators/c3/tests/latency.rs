@@ -6,8 +6,8 @@ use palmflow_c3::params::C3Params;
 #[path = "support/target.rs"]
 #[allow(dead_code)]
 mod target;
-use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
+use target::tray_target;
 
 fn setup() -> (C3Controller, Vec<f64>, [f64; 19]) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/c3_tray.yaml");

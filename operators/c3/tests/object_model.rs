@@ -15,8 +15,8 @@ use palmflow_c3::params::{C3Params, ProjectionKind};
 #[path = "support/target.rs"]
 #[allow(dead_code)]
 mod target;
-use target::tray_target_for;
 use palmflow_c3::{C3Controller, C3Error, ObjectModel, Payload, PlantModel, Scene, SceneKind, TrayInertia};
+use target::tray_target_for;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")

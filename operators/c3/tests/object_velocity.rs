@@ -7,8 +7,8 @@ use palmflow_c3::params::{C3Params, ProjectionKind};
 #[path = "support/target.rs"]
 #[allow(dead_code)]
 mod target;
-use target::tray_target;
 use palmflow_c3::{C3Controller, Scene};
+use target::tray_target;
 
 fn params() -> C3Params {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/c3_tray.yaml");

@@ -7,8 +7,8 @@ use palmflow_c3::params::{C3Params, ProjectionKind};
 #[path = "support/target.rs"]
 #[allow(dead_code)]
 mod target;
-use target::tray_target;
 use palmflow_c3::{C3Controller, C3Error, Scene};
+use target::tray_target;
 
 // The paper's bodies (Table II), written out: EE 0.37 kg, palm 5 mm above the disk centre; tray
 // 1 kg, 0.022 m tall with its frame origin at mid-height.

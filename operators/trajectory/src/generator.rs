@@ -1,6 +1,6 @@
 //! From C3 plans to a continuous EE command: jump-free switching, checks at the door, expiry hold.
 
-use crate::hermite::{EE_TRAJECTORY_MAX_KNOTS as MAX_KNOTS, EeSample, EeTrajectory};
+use crate::hermite::{EE_TRAJECTORY_MAX_KNOTS as MAX_KNOTS, EeSample, EeTrajectory, Interpolation};
 use palmflow_messages::{LCS_STATE_DIM, LcsParts};
 
 /// Parameters of the [`TrajectoryGenerator`].
@@ -34,6 +34,10 @@ pub struct TrajectoryParams {
     /// the OSC clamps, replan after replan: the EE ran away in every real-time run. Lockstep
     /// plans arrive at their first knot, which is skipped either way.
     pub min_knot_lead_s: f64,
+    /// How the command runs between plan knots: `hermite` (ours, default: a cubic through the
+    /// knots' positions and velocities) or `first_order_hold` (the paper's authors': linear
+    /// positions, their slope, the planned velocities' finite difference as acceleration).
+    pub interpolation: Interpolation,
 }
 
 /// An axis-aligned box in world, m.
@@ -58,6 +62,7 @@ impl Default for TrajectoryParams {
             max_force_n: 50.0,
             ee_box: None,
             min_knot_lead_s: 0.04,
+            interpolation: Interpolation::Hermite,
         }
     }
 }
@@ -247,6 +252,7 @@ impl TrajectoryGenerator {
         self.plans_accepted += 1;
         let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
+        self.traj.interpolation = self.params.interpolation;
         if let Some(c) = current {
             // Position and velocity continue from the current command (no jump); the force is the
             // new plan's, first-order hold at `t_now_s`: the plan's first input is the one to apply

@@ -1,13 +1,29 @@
 //! The EE trajectory the setpoints are sampled from: a short, fixed-capacity sequence of knots
 //! `(t, p, v, f)` of EE position, velocity and force.
 //!
-//! Between two knots the position is the cubic Hermite curve matching position and velocity at
-//! both ends; velocity and acceleration are its exact derivatives; the force is linear. Before
+//! Between two knots ([`Interpolation::Hermite`], ours) the position is the cubic Hermite curve
+//! matching position and velocity at both ends; velocity and acceleration are its exact
+//! derivatives. [`Interpolation::FirstOrderHold`] is the paper's authors' (`c3-dairlib-notes.md`
+//! 3.5, the submission's code): the position linear between knots, the velocity its slope, the
+//! acceleration the planned velocities' finite difference `(v_{k+1} - v_k) / h`. The force is
+//! linear in both. Before
 //! the first knot and after the last, the end position and force are held with zero velocity and
 //! acceleration (the generator decides when a plan has expired, not the curve).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+
+/// How an [`EeTrajectory`] runs between its knots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    /// Cubic Hermite through positions and velocities, its exact derivatives (ours, default).
+    #[default]
+    Hermite,
+    /// Linear position, its slope as velocity, the planned velocities' finite difference as
+    /// acceleration (the paper's authors' `FirstOrderHold`).
+    FirstOrderHold,
+}
 
 /// Capacity of an [`EeTrajectory`] (knots): a C3 horizon of up to 15 knots plus the switch knot.
 pub const EE_TRAJECTORY_MAX_KNOTS: usize = 16;
@@ -65,6 +81,8 @@ pub struct EeTrajectory {
     /// Force the EE exerts on the environment (C3's `u_lcs`, the OSC's `lambda_des`; e.g.
     /// `[0, 0, m g]` to carry a mass m), N.
     pub f: [[f64; 3]; EE_TRAJECTORY_MAX_KNOTS],
+    /// Between the knots.
+    pub interpolation: Interpolation,
 }
 
 impl Default for EeTrajectory {
@@ -76,6 +94,7 @@ impl Default for EeTrajectory {
             p: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
             v: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
             f: [[0.0; 3]; EE_TRAJECTORY_MAX_KNOTS],
+            interpolation: Interpolation::Hermite,
         }
     }
 }
@@ -183,6 +202,11 @@ impl EeTrajectory {
         let h = self.t_s[k + 1] - self.t_s[k];
         let s = (t_s - self.t_s[k]) / h;
         let (p0, p1) = (v3(&self.p[k]), v3(&self.p[k + 1]));
+        let (f0, f1) = (v3(&self.f[k]), v3(&self.f[k + 1]));
+        if self.interpolation == Interpolation::FirstOrderHold {
+            let a = (v3(&self.v[k + 1]) - v3(&self.v[k])) / h;
+            return EeSample { p: p0 + (p1 - p0) * s, v: (p1 - p0) / h, a, f: f0 + (f1 - f0) * s };
+        }
         let (m0, m1) = (v3(&self.v[k]) * h, v3(&self.v[k + 1]) * h);
         let (s2, s3) = (s * s, s * s * s);
         // Cubic Hermite in the form p0 + (p1 - p0) b_p + m0 b_m0 + m1 b_m1 (exact for constant
@@ -192,7 +216,6 @@ impl EeTrajectory {
         let db = [-6.0 * s2 + 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s];
         let ddb = [6.0 - 12.0 * s, 6.0 * s - 4.0, 6.0 * s - 2.0];
         let comb = |w: &[f64; 3]| d * w[0] + m0 * w[1] + m1 * w[2];
-        let (f0, f1) = (v3(&self.f[k]), v3(&self.f[k + 1]));
         EeSample { p: p0 + comb(&b), v: comb(&db) / h, a: comb(&ddb) / (h * h), f: f0 + (f1 - f0) * s }
     }
 }
@@ -232,6 +255,21 @@ mod tests {
         assert_eq!((before.p.x, before.v, before.a), (p(0.1), Vector3::zeros(), Vector3::zeros()));
         assert_eq!(tr.evaluate(2.0).p.x, p(0.9));
         assert_eq!(tr.end_s(), 0.9);
+    }
+
+    /// The authors' first-order hold: linear positions, their slope, the velocities' finite
+    /// difference (closed forms on two segments).
+    #[test]
+    fn first_order_hold_is_linear_with_the_planned_acceleration() {
+        let mut tr = EeTrajectory { interpolation: Interpolation::FirstOrderHold, ..Default::default() };
+        tr.push(0.0, [0.0, 0.0, 0.5], [0.0, 0.0, 0.0], [0.0, 0.0, 4.0]).unwrap();
+        tr.push(0.1, [0.01, 0.0, 0.5], [0.2, 0.0, 0.0], [0.0, 0.0, 6.0]).unwrap();
+        tr.push(0.3, [0.05, 0.0, 0.5], [0.2, 0.0, 0.0], [0.0, 0.0, 6.0]).unwrap();
+        let r = tr.evaluate(0.025);
+        assert!((r.p.x - 0.0025).abs() < 1e-15 && (r.v.x - 0.1).abs() < 1e-12, "{r:?}");
+        assert!((r.a.x - 2.0).abs() < 1e-12 && (r.f.z - 4.5).abs() < 1e-12, "{r:?}");
+        let r = tr.evaluate(0.2);
+        assert!((r.p.x - 0.03).abs() < 1e-15 && (r.v.x - 0.2).abs() < 1e-12 && r.a.x.abs() < 1e-12, "{r:?}");
     }
 
     #[test]

@@ -32,4 +32,4 @@ pub use generator::{
     EE_DISK_WEIGHT_N, EeBox, ParamError, PlanError, PlanView, RejectionCounts, TrajectoryGenerator, TrajectoryMode,
     TrajectoryParams,
 };
-pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, TrajectoryError};
+pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, Interpolation, TrajectoryError};
