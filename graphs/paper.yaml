@@ -3,6 +3,8 @@
 #  - C3: Table III exactly (../params/c3_tray.yaml): the exact MIQP projection, tray velocity
 #    zeroed in C3's initial state as the authors' code, EE x limit 0.4, tray velocity weight 5;
 #  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule);
+#  - trajectory: the authors' first-order hold between plan knots (linear positions, their slope,
+#    the planned velocities' finite difference as acceleration);
 #  - task: Table I, no palm gate, no retries (plus the authors' EE abort and a release after T3);
 #  - sensing: AprilTags on camera images at 10 Hz (the paper's TagSLAM motion capture), 50 ms late;
 #  - C3's solve time modelled as 25 ms (the paper: a new plan at 30-60 Hz).
@@ -46,7 +48,7 @@ operators:
     # Plans are checked at the door: every knot's EE inside C3's workspace limits
     # (params/c3_tray.yaml) plus 10 cm (C3 leaves the horizon's last knot
     # free, and a replan after a hold puts it up to 5.3 cm past x_min), and forces within 50 N.
-    params: { ee_box: { min: [0.30, -0.20, 0.25], max: [0.70, 0.20, 0.80] } }
+    params: { ee_box: { min: [0.30, -0.20, 0.25], max: [0.70, 0.20, 0.80] }, interpolation: first_order_hold }
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:
