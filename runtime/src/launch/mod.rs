@@ -9,8 +9,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use palmflow_messages::LoopDiagnostics;
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
+
+mod wiring;
 
 pub use crate::UnitSummary;
 use crate::edge::{Edge, Erased, Signal};
@@ -19,7 +20,7 @@ use crate::graph::{ClockMode, Graph};
 use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
 use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
-use crate::transport::{self, LoopSender, SessionConfig, StreamQos, StreamStats, TransportError, ZenohSink};
+use crate::transport::{self, LoopSender, SessionConfig, StreamStats, TransportError};
 
 /// Launch failures.
 #[derive(Debug, thiserror::Error)]
@@ -411,347 +412,65 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
         }
     }
 
-    // 6. zenoh
-    let mut keep: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
-    let mut stats = Vec::new();
-    let mut senders: Vec<Option<LoopSender>> = Vec::new();
+    // 6. zenoh (wiring.rs)
     let stop = opts.stop.clone().unwrap_or_default();
     let peer_lost: PeerLost = Arc::default();
     let running_flag = Arc::new(AtomicBool::new(false));
     let local_ops: std::collections::BTreeSet<String> =
         member_at.keys().map(|&oi| graph.operators[oi].name.clone()).collect();
-    let mut process_id = String::new();
-    let mut process_start_ns = 0;
-    let mut session_out = None;
-    let mut end_publisher = None;
     let shutting_down = Arc::new(AtomicBool::new(false));
     let producers = Arc::new(transport::Producers::new(graph.operators.iter().map(|o| o.name.as_str())));
-    if let Some(scfg) = &opts.session {
-        let session = transport::open_session(scfg)?;
-        process_start_ns = crate::exec::wall_ns();
-        process_id = format!("{process_start_ns}-{}", session.zid());
-        let source = transport::source_id(&process_id);
-        let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
-        // consumers of each stream, for QoS and "always send"
-        let consumer_ops = |p: usize, port: &str| -> Vec<usize> {
-            let name = &graph.operators[p].name;
-            graph
-                .operators
-                .iter()
-                .enumerate()
-                .filter(|(_, o)| o.inputs.iter().any(|e| &e.from.operator == name && e.from.port == port))
-                .map(|(i, _)| i)
-                .chain(
-                    graph
-                        .loops
-                        .iter()
-                        .filter(|l| &l.trigger.operator == name && l.trigger.port == port)
-                        .flat_map(|l| l.members.clone()),
-                )
-                .collect()
-        };
-        let unit_priority: Vec<Priority> = (0..n_units)
-            .map(|gu| {
-                let rt = plans[gu].loop_idx.is_some()
-                    || plans[gu].members.iter().any(|&p| {
-                        let kind = reg.kind(&graph.operators[p].kind).expect("validated");
-                        kind.outputs
-                            .iter()
-                            .any(|o| consumer_ops(p, o.name).iter().any(|&c| graph.operators[c].loop_name.is_some()))
-                    });
-                if rt { Priority::RealTime } else { Priority::DataHigh }
-            })
-            .collect();
-        let data_cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-        // A realtime loop's streams leave through a sender thread of its own (LoopSender).
-        senders = units.iter().map(|u| (!lockstep && u.timing.is_some()).then(LoopSender::new)).collect();
-        let mut has_remote_consumer = vec![false; n_units];
-        for (&oi, &(lu, m)) in &member_at {
-            let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
-            let gu = unit_of[oi];
-            for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
-                let always = consumer_ops(oi, kind.outputs[o].name).iter().any(|&c| !local(&graph.operators[c]));
-                has_remote_consumer[gu] |= always;
-                // A remote consumer that reads every sample (queued input) must not lose any:
-                // Block, except from a realtime loop, which never waits on the network (a link
-                // cut or a slow reader would stop its torque output). Local queued readers do not
-                // concern the Zenoh publisher.
-                let port = kind.outputs[o].name;
-                let pname = &graph.operators[oi].name;
-                let queued_remote = graph.operators.iter().any(|c| {
-                    !local(c)
-                        && c.inputs
-                            .iter()
-                            .any(|e| &e.from.operator == pname && e.from.port == port && e.mode == InputMode::Queued)
-                });
-                let in_loop = graph.operators[oi].loop_name.is_some();
-                let congestion =
-                    if queued_remote && (lockstep || !in_loop) { CongestionControl::Block } else { data_cc };
-                let qos = StreamQos { priority: unit_priority[gu], congestion };
-                let sink = ZenohSink::new(&session, &out.stream.clone(), qos, always, source)?;
-                out.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
-                    Some(sender) => Box::new(sender.add(sink)),
-                    None => Box::new(sink),
-                });
-            }
+    let wired = match &opts.session {
+        Some(scfg) => {
+            let cx = wiring::Cx {
+                graph: &graph,
+                reg,
+                plans: &plans,
+                unit_of: &unit_of,
+                member_at: &member_at,
+                is_local_unit: &is_local_unit,
+                local: &local,
+                lockstep,
+                clock_unit,
+                clock_op,
+                remote_units_exist,
+                machine: machine.as_deref(),
+                promises: &promises,
+                producers: &producers,
+                stop: &stop,
+                peer_lost: &peer_lost,
+                running: &running_flag,
+                shutting_down: &shutting_down,
+                local_ops: &local_ops,
+            };
+            wiring::wire(&cx, scfg, &mut units, remote_inputs)?
         }
-        for (lu, u) in units.iter_mut().enumerate() {
-            let prio = unit_priority[u.id];
-            if let Some(t) = u.timing.as_mut() {
-                let key = t.port.stream.clone();
-                let sink = ZenohSink::new(
-                    &session,
-                    &key,
-                    StreamQos { priority: prio, congestion: CongestionControl::Drop },
-                    false,
-                    source,
-                )?;
-                t.port.remote = Some(match senders.get_mut(lu).and_then(|s| s.as_mut()) {
-                    Some(sender) => Box::new(sender.add(sink)),
-                    None => Box::new(sink),
-                });
-            }
+        None if !remote_inputs.is_empty() => {
+            return Err(LaunchError::Plan("operators of other machines feed this one, but Zenoh is disabled".into()));
         }
-        // remote inputs
-        for (key, ri) in remote_inputs {
-            let st = Arc::new(StreamStats::default());
-            stats.push((key.clone(), st.clone()));
-            let scratch = Mutex::new((ri.erased.new_value)());
-            let erased = ri.erased;
-            let targets = ri.targets;
-            let k2 = key.clone();
-            let (producer, prods) = (ri.producer, producers.clone());
-            let sub = session
-                .declare_subscriber(key.clone())
-                .callback(move |sample| {
-                    let src = transport::sample_source(&sample);
-                    if !prods.takes(&producer, src) {
-                        st.foreign(&k2, &producer, src);
-                        return;
-                    }
-                    let bytes = sample.payload().to_bytes();
-                    let mut v = scratch.lock().unwrap_or_else(|e| e.into_inner());
-                    match (erased.decode)(&bytes, &mut **v) {
-                        Ok(meta) => {
-                            st.seq(meta.seq);
-                            let meta = SampleMeta { seq: meta.seq, stamp_ns: meta.stamp_ns };
-                            for (edge, sig) in &targets {
-                                edge.push(&**v, meta);
-                                sig.notify();
-                            }
-                        }
-                        Err(e) => st.malformed(&k2, &e),
-                    }
-                })
-                .wait()
-                .map_err(|e| derr(&key, e))?;
-            keep.push(Box::new(sub));
-        }
-        // promises: publish ours where someone remote depends on them, receive theirs
-        for u in &units {
-            let publish = has_remote_consumer[u.id] || (clock_unit == Some(u.id) && remote_units_exist);
-            if publish {
-                let key = transport::promise_key(&graph.name, &u.name);
-                let publisher = session
-                    .declare_publisher(key.clone())
-                    .priority(unit_priority[u.id])
-                    .congestion_control(CongestionControl::Block)
-                    .express(true)
-                    .wait()
-                    .map_err(|e| derr(&key, e))?;
-                promises.set_remote_publisher(
-                    u.id,
-                    Box::new(move |g: u64| {
-                        let _ =
-                            publisher.put(g.to_le_bytes().to_vec()).attachment(source.to_le_bytes().to_vec()).wait();
-                    }),
-                );
-            }
-        }
-        let mut subscribed = vec![false; n_units];
-        for u in &units {
-            for &(d, _) in &u.deps {
-                if is_local_unit[d] || subscribed[d] {
-                    continue;
-                }
-                subscribed[d] = true;
-                let key = transport::promise_key(&graph.name, &plans[d].name);
-                let p2 = promises.clone();
-                // Only the process that runs the unit's operators may promise for it (its first
-                // member stands for all: a unit runs in one process).
-                let op = graph.operators[plans[d].members[0]].name.clone();
-                let (prods, st, k2) = (producers.clone(), Arc::new(StreamStats::default()), key.clone());
-                stats.push((key.clone(), st.clone()));
-                let sub = session
-                    .declare_subscriber(key.clone())
-                    .callback(move |sample| {
-                        let src = transport::sample_source(&sample);
-                        if prods.of(&op) == 0 || !prods.takes(&op, src) {
-                            st.foreign(&k2, &op, src);
-                            return;
-                        }
-                        let b = sample.payload().to_bytes();
-                        match <[u8; 8]>::try_from(&b[..]) {
-                            Ok(arr) => {
-                                st.received.fetch_add(1, Ordering::Relaxed);
-                                p2.raise(d, u64::from_le_bytes(arr));
-                            }
-                            Err(_) => st.malformed(&k2, &format!("a promise is 8 bytes, found {}", b.len())),
-                        }
-                    })
-                    .wait()
-                    .map_err(|e| derr(&key, e))?;
-                keep.push(Box::new(sub));
-            }
-        }
-        // liveliness
-        for (&oi, _) in &member_at {
-            let op = &graph.operators[oi];
-            let kind = reg.kind(&op.kind).expect("validated");
-            let key = transport::op_token(&graph.name, &op.machine, &op.name, &op.kind, &process_id);
-            keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
-            for p in kind.outputs {
-                let key = transport::stream_token(&graph.name, &op.name, p.name, p.ty.name);
-                keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
-            }
-        }
-        for u in &units {
-            if let Some(t) = &u.timing {
-                let (_, rest) = t.port.stream.split_once('/').unwrap_or(("", ""));
-                let (lname, _) = rest.split_once('/').unwrap_or(("", ""));
-                let key = transport::stream_token(
-                    &graph.name,
-                    lname,
-                    "diagnostics",
-                    <LoopDiagnostics as palmflow_messages::Message>::NAME,
-                );
-                keep.push(Box::new(session.liveliness().declare_token(key.clone()).wait().map_err(|e| derr(&key, e))?));
-            }
-        }
-        let watch = format!("{}/@pf/op/**", graph.name);
-        let own = format!("{}/@pf/op/{}/", graph.name, machine.clone().unwrap_or_default());
-        let all_local = machine.is_none();
-        let quiet = shutting_down.clone();
-        // Operator name -> its unit, to tell a peer that finished from one that was lost.
-        let op_units: BTreeMap<String, usize> =
-            graph.operators.iter().enumerate().map(|(i, o)| (o.name.clone(), unit_of[i])).collect();
-        let (p3, stop2, lost2) = (promises.clone(), stop.clone(), peer_lost.clone());
-        let local_ops = local_ops.clone();
-        let me = process_id.clone();
-        let my_start = process_start_ns;
-        let running = running_flag.clone();
-        let graph_name = graph.name.clone();
-        let lease = graph.lease_ns.unwrap_or(10_000_000_000); // Zenoh's default lease
-        let prods = producers.clone();
-        let lost = session
-            .liveliness()
-            .declare_subscriber(watch.clone())
-            .history(true)
-            .callback(move |s| {
-                let key = s.key_expr().as_str();
-                let mine = all_local || key.starts_with(&own);
-                let Some(token) = transport::OpToken::parse(key) else { return };
-                let (m, op) = (token.machine, token.op);
-                let others_left = prods.token(&token, key, s.kind() == zenoh::sample::SampleKind::Put);
-                if s.kind() == zenoh::sample::SampleKind::Put {
-                    if !local_ops.contains(op) || token.process == me {
-                        return;
-                    }
-                    // Two processes run `op`: the one that started later yields (the check at the
-                    // start of the run catches most; this, the ones that met too late).
-                    if token.started_ns().is_some_and(|t| t < my_start) {
-                        let why = transport::second_producer(&graph_name, op, m);
-                        tracing::error!("{why}");
-                        lost2.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert((op.to_string(), why));
-                        stop2.store(true, Ordering::Release);
-                    } else if running.load(Ordering::Acquire) {
-                        tracing::error!(
-                            "another process (machine `{m}`) declares operator `{op}`, which runs here; it is refused (one live producer per stream)"
-                        );
-                    }
-                    return;
-                }
-                // A refused second process leaving, while the first runs on, is no loss.
-                if mine || others_left > 0 || quiet.load(Ordering::Acquire) {
-                    return;
-                }
-                let finished = op_units.get(op).is_some_and(|&u| p3.get(u) == u64::MAX);
-                if !lockstep || finished {
-                    // Realtime: the loop holds without plans and resumes when the peer returns.
-                    tracing::warn!("peer lost: operator `{op}` of machine `{m}` is gone");
-                    return;
-                }
-                let why = format!(
-                    "machine `{m}` was lost: its operator `{op}` left before finishing (the process ended or was killed, or the link was down for longer than the graph's lease, {:.1} s); a lockstep run cannot go on without it",
-                    lease as f64 * 1e-9
-                );
-                tracing::error!("{why}");
-                lost2.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert((op.to_string(), why));
-                stop2.store(true, Ordering::Release);
-            })
-            .wait()
-            .map_err(|e| derr(&watch, e))?;
-        keep.push(Box::new(lost));
-        // The run ends where its clock runs: the process of the clock source tells the others
-        // when its run is over (they stop; a realtime peer would otherwise wait for it forever,
-        // and its promise of the end does not come when it ended with an error).
-        let end_key = transport::end_key(&graph.name);
-        match clock_op {
-            Some(c) if member_at.contains_key(&c) && remote_units_exist => {
-                let publisher = session
-                    .declare_publisher(end_key.clone())
-                    .congestion_control(CongestionControl::Block)
-                    .express(true)
-                    .wait()
-                    .map_err(|e| derr(&end_key, e))?;
-                end_publisher = Some((publisher, source));
-            }
-            Some(c) if member_at.contains_key(&c) => {}
-            Some(c) => {
-                let (clock, machine) = (graph.operators[c].name.clone(), graph.operators[c].machine.clone());
-                let (prods, stop3) = (producers.clone(), stop.clone());
-                let sub = session
-                    .declare_subscriber(end_key.clone())
-                    .callback(move |sample| {
-                        if prods.of(&clock) == 0 || !prods.takes(&clock, transport::sample_source(&sample)) {
-                            return;
-                        }
-                        let why = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
-                        let how = if why.is_empty() { "normally".to_string() } else { format!("with an error: {why}") };
-                        tracing::info!("machine `{machine}` (the clock, `{clock}`) ended the run {how}; stopping");
-                        stop3.store(true, Ordering::Release);
-                    })
-                    .wait()
-                    .map_err(|e| derr(&end_key, e))?;
-                keep.push(Box::new(sub));
-            }
-            None => {}
-        }
-        session_out = Some(session);
-    } else if !remote_inputs.is_empty() {
-        return Err(LaunchError::Plan("operators of other machines feed this one, but Zenoh is disabled".into()));
-    }
+        None => wiring::Wired::default(),
+    };
     Ok(Prepared {
         units,
         promises,
         lockstep,
         recorder,
-        session: session_out,
-        keep,
-        stats,
+        session: wired.session,
+        keep: wired.keep,
+        stats: wired.stats,
         remote_machines,
         shutting_down,
-        senders,
+        senders: wired.senders,
         stop,
         peer_lost,
         local_ops,
-        process_id,
-        process_start_ns,
+        process_id: wired.process_id,
+        process_start_ns: wired.process_start_ns,
         running: running_flag,
         graph_name: graph.name.clone(),
         machine: machine.unwrap_or_else(|| "all".into()),
         producers,
-        end_publisher,
+        end_publisher: wired.end_publisher,
     })
 }
 
