@@ -120,34 +120,36 @@ impl PlanError {
 impl TrajectoryParams {
     /// Checks every field; names the one that is wrong.
     pub fn validate(&self) -> Result<(), ParamError> {
-        if !(self.max_plan_age_s.is_finite() && self.max_plan_age_s > 0.0) {
-            return Err(ParamError {
-                field: "max_plan_age_s",
-                value: self.max_plan_age_s,
-                rule: "must be a positive number of seconds",
-            });
-        }
-        if let Some(&w) = self.ee_weight_n.iter().find(|w| !w.is_finite()) {
-            return Err(ParamError { field: "ee_weight_n", value: w, rule: "must be finite (N, world)" });
-        }
-        for (field, value) in [("max_plan_lead_s", self.max_plan_lead_s), ("max_force_n", self.max_force_n)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(ParamError { field, value, rule: "must be a positive number" });
+        self.issues().next().map_or(Ok(()), Err)
+    }
+
+    /// Every rule the parameters break (the graph loader reports them all at once).
+    pub fn issues(&self) -> impl Iterator<Item = ParamError> {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let mut v = Vec::new();
+        let mut need = |ok: bool, field: &'static str, value: f64, rule: &'static str| {
+            if !ok {
+                v.push(ParamError { field, value, rule });
             }
-        }
-        if !(self.min_knot_lead_s.is_finite() && (0.0..=1.0).contains(&self.min_knot_lead_s)) {
-            return Err(ParamError {
-                field: "min_knot_lead_s",
-                value: self.min_knot_lead_s,
-                rule: "must be in [0, 1] s",
-            });
-        }
+        };
+        need(
+            positive(self.max_plan_age_s),
+            "max_plan_age_s",
+            self.max_plan_age_s,
+            "must be a positive number of seconds",
+        );
+        let w = self.ee_weight_n.iter().copied().find(|w| !w.is_finite());
+        need(w.is_none(), "ee_weight_n", w.unwrap_or(0.0), "must be finite (N, world)");
+        need(positive(self.max_plan_lead_s), "max_plan_lead_s", self.max_plan_lead_s, "must be a positive number");
+        need(positive(self.max_force_n), "max_force_n", self.max_force_n, "must be a positive number");
+        let lead = self.min_knot_lead_s;
+        need(lead.is_finite() && (0.0..=1.0).contains(&lead), "min_knot_lead_s", lead, "must be in [0, 1] s");
         if let Some(b) = &self.ee_box
             && let Some(a) = (0..3).find(|&a| !(b.min[a].is_finite() && b.max[a].is_finite() && b.min[a] < b.max[a]))
         {
-            return Err(ParamError { field: "ee_box", value: b.min[a], rule: "needs finite min < max on every axis" });
+            need(false, "ee_box", b.min[a], "needs finite min < max on every axis");
         }
-        Ok(())
+        v.into_iter()
     }
 }
 

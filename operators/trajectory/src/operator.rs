@@ -5,14 +5,10 @@ use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Param
 use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
 
 impl Params for TrajectoryParams {
+    /// The generator's own rules, all of them (one set of rules: [`TrajectoryParams::issues`]).
     fn validate(&self, check: &mut ParamCheck) {
-        check.positive("max_plan_age_s", self.max_plan_age_s);
-        check.positive("max_plan_lead_s", self.max_plan_lead_s);
-        check.positive("max_force_n", self.max_force_n);
-        if let Some(b) = &self.ee_box {
-            for a in 0..3 {
-                check.require(b.min[a] < b.max[a], &format!("ee_box.min[{a}]"), "must be below ee_box.max", b.min[a]);
-            }
+        for e in self.issues() {
+            check.require(false, e.field, e.rule, e.value);
         }
     }
 }
