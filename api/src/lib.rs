@@ -73,6 +73,7 @@ pub mod edge;
 pub mod operator;
 #[doc(hidden)]
 pub mod ports;
+pub mod stats;
 mod summary;
 
 pub use bench::OperatorBench;

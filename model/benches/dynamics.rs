@@ -121,11 +121,12 @@ fn percentiles() {
             })
             .collect();
         t.sort_unstable();
+        let q = |p: f64| palmflow_api::stats::percentile_u64(&t, p);
         println!(
             "{name:<28} p50 {:>6} ns   p99 {:>6} ns   max {:>7} ns   ({samples} single calls)",
-            t[samples / 2],
-            t[samples * 99 / 100],
-            t[samples - 1]
+            q(0.5),
+            q(0.99),
+            q(1.0)
         );
     };
     println!("\nsingle-call latency, Panda + disk + armature:");

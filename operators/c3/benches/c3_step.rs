@@ -35,9 +35,8 @@ fn percentiles_n(label: &str, samples: usize, mut f: impl FnMut(usize)) {
         f(i);
         t.push(s.elapsed().as_secs_f64() * 1e3);
     }
-    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
-    println!("{label:<40} p50 {:8.3} ms  p99 {:8.3} ms  max {:8.3} ms", q(0.5), q(0.99), t[t.len() - 1]);
+    let [p50, p99, max] = palmflow_api::stats::p50_p99_max(&mut t);
+    println!("{label:<40} p50 {p50:8.3} ms  p99 {p99:8.3} ms  max {max:8.3} ms");
 }
 
 fn controller(projection: ProjectionKind, backend: QpBackend, n: usize) -> C3Controller {

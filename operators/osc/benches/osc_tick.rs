@@ -94,7 +94,7 @@ fn percentiles(name: &str, mut f: impl FnMut(), n: usize) {
         })
         .collect();
     ns.sort_unstable();
-    let q = |p: f64| ns[((ns.len() - 1) as f64 * p) as usize] as f64 / 1e3;
+    let q = |p: f64| palmflow_api::stats::percentile_u64(&ns, p) as f64 / 1e3;
     println!("{name:<34} p50 {:8.2} us   p99 {:8.2} us   max {:8.2} us   (n = {n})", q(0.5), q(0.99), q(1.0));
 }
 

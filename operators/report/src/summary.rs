@@ -65,14 +65,7 @@ pub(crate) fn secs(ns: u64) -> f64 {
     ns as f64 / 1e9
 }
 
-/// Nearest-rank percentile `q` in [0, 1] of `sorted` (ascending): element `round((n - 1) q)`;
-/// 0 for no data.
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    sorted[((sorted.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize]
-}
+pub use palmflow_api::stats::percentile;
 
 /// A time series of at most one row per `period_ns` in at most `cap` rows (reserved up front):
 /// when full, every other row is dropped and the period doubles, so a run of any length fits.
@@ -784,17 +777,6 @@ impl RunSummary {
 mod tests {
     use super::*;
     use palmflow_messages::{SimContact, TaskOutcome};
-
-    #[test]
-    fn percentile_is_nearest_rank() {
-        let v: Vec<f64> = (1..=100).map(f64::from).collect();
-        assert_eq!(percentile(&v, 0.5), 51.0); // round(99 * 0.5) = 50 (index) -> 51
-        assert_eq!(percentile(&v, 0.99), 99.0); // round(98.01) = 98 -> 99
-        assert_eq!(percentile(&v, 1.0), 100.0);
-        assert_eq!(percentile(&v, 0.0), 1.0);
-        assert_eq!(percentile(&[7.0], 0.99), 7.0);
-        assert_eq!(percentile(&[], 0.5), 0.0);
-    }
 
     #[test]
     fn pairer_matches_equal_stamps_in_either_order_and_drops_orphans() {

@@ -1,6 +1,7 @@
 //! The `trajectory` operator (control loop): C3 plans in, the OSC's EE setpoint of every tick out.
 
 use crate::{EeSample, PlanView, TrajectoryGenerator, TrajectoryMode, TrajectoryParams};
+use palmflow_api::stats::Histogram;
 use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, RunEnd, Setup};
 use palmflow_messages::{C3Plan, EeSetpoint, LcsParts, LcsState};
 
@@ -10,42 +11,6 @@ impl Params for TrajectoryParams {
         for e in self.issues() {
             check.require(false, e.field, e.rule, e.value);
         }
-    }
-}
-
-/// Ages of the plans as they reach the loop (now minus the stamp of the state they were solved
-/// from), in 0.1 ms bins up to 1 s (the last bin holds everything older). Allocated once.
-struct AgeHistogram {
-    bins: Vec<u32>,
-    n: u64,
-    max_ns: u64,
-}
-
-impl AgeHistogram {
-    const BIN_NS: u64 = 100_000;
-
-    fn new() -> Self {
-        Self { bins: vec![0; 10_000], n: 0, max_ns: 0 }
-    }
-
-    fn add(&mut self, age_ns: u64) {
-        let i = ((age_ns / Self::BIN_NS) as usize).min(self.bins.len() - 1);
-        self.bins[i] += 1;
-        self.n += 1;
-        self.max_ns = self.max_ns.max(age_ns);
-    }
-
-    /// The `q` quantile, ms (upper edge of its bin, at most the largest age).
-    fn quantile_ms(&self, q: f64) -> f64 {
-        let want = ((q * self.n as f64).ceil() as u64).max(1);
-        let mut seen = 0;
-        for (i, &c) in self.bins.iter().enumerate() {
-            seen += c as u64;
-            if seen >= want {
-                return ((i as u64 + 1) * Self::BIN_NS).min(self.max_ns) as f64 * 1e-6;
-            }
-        }
-        self.max_ns as f64 * 1e-6
     }
 }
 
@@ -91,7 +56,9 @@ pub struct TrajectoryOp {
     plan: Input<C3Plan>,
     state: Input<LcsState>,
     out: Output<EeSetpoint>,
-    ages: AgeHistogram,
+    /// Ages of the plans as they reach the loop (now minus the stamp of the state they were
+    /// solved from), ns, in 0.1 ms bins up to 1 s.
+    ages: Histogram,
     holds: Holds,
 }
 
@@ -129,7 +96,7 @@ impl Operator for TrajectoryOp {
             plan: ports.plan,
             state: ports.state,
             out: ports.setpoint,
-            ages: AgeHistogram::new(),
+            ages: Histogram::new(100_000, 10_000),
             holds: Holds::new(),
         })
     }
@@ -162,8 +129,9 @@ impl Operator for TrajectoryOp {
         let rejected: serde_json::Map<String, serde_json::Value> =
             crate::PlanError::KINDS.iter().zip(g.rejections()).map(|(k, n)| ((*k).to_string(), (*n).into())).collect();
         let a = &self.ages;
-        let age = (a.n > 0).then(|| {
-            serde_json::json!({ "plans": a.n, "p50": a.quantile_ms(0.5), "p99": a.quantile_ms(0.99), "max": a.max_ns as f64 * 1e-6 })
+        let ms = |ns: u64| ns as f64 * 1e-6;
+        let age = (a.count() > 0).then(|| {
+            serde_json::json!({ "plans": a.count(), "p50": ms(a.quantile(0.5)), "p99": ms(a.quantile(0.99)), "max": ms(a.max()) })
         });
         // Spans of holds on an expired plan, run seconds; a hold still on at the end ends there.
         let h = &self.holds;
@@ -186,25 +154,5 @@ impl Operator for TrajectoryOp {
             "expired_holds": h.count,
             "expired_hold_spans_s": spans,
         }))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::AgeHistogram;
-
-    /// Quantiles against a sorted list (the oracle), to the bin width.
-    #[test]
-    fn plan_age_quantiles_match_the_sorted_ages() {
-        let mut h = AgeHistogram::new();
-        let mut ages: Vec<u64> = (0..1000u64).map(|k| (k * 7919) % 25_000_000 + 1_000_000).collect();
-        ages.iter().for_each(|&a| h.add(a));
-        ages.sort();
-        for q in [0.5, 0.99] {
-            let exact = ages[((q * 1000.0) as usize).min(999) - 1] as f64 * 1e-6;
-            assert!((h.quantile_ms(q) - exact).abs() <= 0.1 + 1e-9, "q {q}: {} vs {exact}", h.quantile_ms(q));
-        }
-        h.add(5_000_000_000);
-        assert_eq!(h.max_ns, 5_000_000_000, "an age past the last bin still counts as the max");
     }
 }

@@ -30,7 +30,7 @@ pub struct Pcts {
 /// Percentiles of durations in ns.
 pub fn pcts(mut ns: Vec<u64>) -> Pcts {
     ns.sort_unstable();
-    let at = |q: f64| ns.get(((ns.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0) as f64 / 1e3;
+    let at = |q: f64| palmflow_api::stats::percentile_u64(&ns, q) as f64 / 1e3;
     Pcts { p50_us: at(0.5), p99_us: at(0.99), max_us: at(1.0), n: ns.len() }
 }
 
