@@ -43,6 +43,10 @@ pub struct C3OpParams {
     /// EE speed of the free motion planned for a releasing target (the task's release after the
     /// place, `Target::release`), m/s. Default 0.1.
     pub release_speed_mps: f64,
+    /// The supports' contact points in C3's model this much below the supports' tops, m (a
+    /// gap the LCS sees between the resting tray and them; negative: above). Default 0 (the
+    /// simulator's geometry).
+    pub support_gap_m: f64,
 }
 
 impl Default for C3OpParams {
@@ -54,6 +58,7 @@ impl Default for C3OpParams {
             object_scene: "models/scenes/tray_supports.yaml".into(),
             tray_inertia: TrayInertia::UniformCylinder,
             release_speed_mps: 0.1,
+            support_gap_m: 0.0,
         }
     }
 }
@@ -62,6 +67,7 @@ impl Params for C3OpParams {
     fn validate(&self, check: &mut ParamCheck) {
         check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
         check.in_range("release_speed_mps", self.release_speed_mps, 1e-3, 1.0);
+        check.in_range("support_gap_m", self.support_gap_m, -0.02, 0.02);
     }
 }
 
@@ -108,7 +114,7 @@ impl Operator for C3Op {
                 p.object_scene
             ))
         })?;
-        let scene = Scene::for_model(params.scene, &model);
+        let scene = Scene::for_model(params.scene, &model).with_static_gap(p.support_gap_m);
         let c3 = C3Controller::with_model(params, scene, &model).map_err(|e| err(e.to_string()))?;
         let state = ports.state;
         setup.trigger_on(&state);

@@ -135,8 +135,43 @@ impl Scene {
         }
     }
 
+    /// The same scene with its static contact points `gap_m` lower (positive) or higher: the LCS
+    /// then sees a gap between the resting tray and the supports (the authors' model had one;
+    /// "sliding almost working properly, sensitive to gap", `c3-dairlib-notes.md` 7). Only
+    /// world-fixed contacts move; the EE's do not.
+    pub fn with_static_gap(mut self, gap_m: f64) -> Scene {
+        for c in self.contacts.iter_mut().filter(|c| c.body == ContactBody::World) {
+            if let ContactShape::Sphere { center, .. } = &mut c.shape {
+                center.z -= gap_m;
+            }
+        }
+        self
+    }
+
     /// Number of contact pairs.
     pub fn num_contacts(&self) -> usize {
         self.contacts.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_static_gap_lowers_the_supports_only() {
+        let (a, b) = (Scene::tray_supports(), Scene::tray_supports().with_static_gap(0.002));
+        let mut moved = 0;
+        for (x, y) in a.contacts.iter().zip(&b.contacts) {
+            let (ContactShape::Sphere { center: ca, .. }, ContactShape::Sphere { center: cb, .. }) =
+                (&x.shape, &y.shape)
+            else {
+                continue;
+            };
+            let dz = if x.body == ContactBody::World { 0.002 } else { 0.0 };
+            moved += (x.body == ContactBody::World) as usize;
+            assert!((ca.z - cb.z - dz).abs() < 1e-15, "{}", x.name);
+        }
+        assert_eq!(moved, 4, "the four support points");
     }
 }
