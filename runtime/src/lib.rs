@@ -31,7 +31,7 @@
 //! | graph | [`graph`] (parse, resolve, check) |
 //! | execution | [`exec`] (units, loops, the lockstep promises), [`record`] (MCAP) |
 //! | transport | [`transport`] (Zenoh sessions, QoS, liveliness, producers, the loop's sender thread) |
-//! | launch | [`launch`] (wires a graph onto units and transport, runs it) |
+//! | launch | [`launch`] (wires a graph onto units and, in `launch/wiring.rs`, onto Zenoh; runs it) |
 //! | tools | [`monitor`], [`mermaid`], [`bench`], [`cli`] (the commands the binary dispatches to) |
 //!
 //! # An operator
