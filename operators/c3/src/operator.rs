@@ -12,6 +12,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SolveTime {
+    /// The graph's clock decides (default): modelled in lockstep, measured in real time.
+    Auto,
     /// `latency_ms`: the modelled delay (lockstep simulation: deterministic).
     Modelled,
     /// The measured wall time of the previous solve (realtime graphs, hardware).
@@ -28,7 +30,9 @@ pub struct C3OpParams {
     /// Modelled computation delay, ms: in `clock: lockstep` a plan solved from the state at `t`
     /// is delivered at `t + latency_ms`, and the operator is busy until then. Default 10.
     pub latency_ms: f64,
-    /// Solve time fed to C3's latency compensation. Default `modelled`.
+    /// Solve time fed to C3's latency compensation: `auto` (default: `modelled` in lockstep
+    /// graphs, where computation takes no graph time, `measured` in realtime ones), `modelled`
+    /// or `measured`.
     pub solve_time: SolveTime,
     /// Scene file whose `tray` (URDF and payloads) is C3's object model (and whose `robot.urdf`
     /// gives the EE disk's mass and radius): point it at the simulator's scene to model its
@@ -54,7 +58,7 @@ impl Default for C3OpParams {
         Self {
             file: "params/c3_tray.yaml".into(),
             latency_ms: 10.0,
-            solve_time: SolveTime::Modelled,
+            solve_time: SolveTime::Auto,
             object_scene: "models/scenes/tray_supports.yaml".into(),
             tray_inertia: TrayInertia::UniformCylinder,
             release_speed_mps: 0.1,
@@ -119,6 +123,10 @@ impl Operator for C3Op {
         let state = ports.state;
         setup.trigger_on(&state);
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
+        let mut p = p;
+        if p.solve_time == SolveTime::Auto {
+            p.solve_time = if setup.realtime() { SolveTime::Measured } else { SolveTime::Modelled };
+        }
         Ok(Self {
             c3,
             last_solve_s: p.latency_ms * 1e-3,
@@ -136,7 +144,7 @@ impl Operator for C3Op {
         let (x, x_des, t_state_ns, release) = (state.x, target.x_des, state.stamp_ns, target.release);
         let solve_time_s = match self.params.solve_time {
             SolveTime::Modelled => self.params.latency_ms * 1e-3,
-            SolveTime::Measured => self.last_solve_s,
+            SolveTime::Measured | SolveTime::Auto => self.last_solve_s,
         };
         let started = Instant::now();
         let t_state_s = io.secs(t_state_ns);
