@@ -86,6 +86,8 @@ pub struct C3Op {
     plan: Output<C3Plan>,
     diagnostics: Output<C3Diagnostics>,
     last_solve_s: f64,
+    /// Latency compensation uses the previous solve's wall time (else `latency_ms`).
+    measured_solve_time: bool,
     failures: u64,
 }
 
@@ -123,13 +125,15 @@ impl Operator for C3Op {
         let state = ports.state;
         setup.trigger_on(&state);
         setup.set_latency(Duration::from_secs_f64(p.latency_ms * 1e-3));
-        let mut p = p;
-        if p.solve_time == SolveTime::Auto {
-            p.solve_time = if setup.realtime() { SolveTime::Measured } else { SolveTime::Modelled };
-        }
+        let measured_solve_time = match p.solve_time {
+            SolveTime::Auto => setup.realtime(),
+            SolveTime::Measured => true,
+            SolveTime::Modelled => false,
+        };
         Ok(Self {
             c3,
             last_solve_s: p.latency_ms * 1e-3,
+            measured_solve_time,
             params: p,
             state,
             target: ports.target,
@@ -142,10 +146,7 @@ impl Operator for C3Op {
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let (Some(state), Some(target)) = (io.read(&self.state), io.read(&self.target)) else { return Ok(()) };
         let (x, x_des, t_state_ns, release) = (state.x, target.x_des, state.stamp_ns, target.release);
-        let solve_time_s = match self.params.solve_time {
-            SolveTime::Modelled => self.params.latency_ms * 1e-3,
-            SolveTime::Measured | SolveTime::Auto => self.last_solve_s,
-        };
+        let solve_time_s = if self.measured_solve_time { self.last_solve_s } else { self.params.latency_ms * 1e-3 };
         let started = Instant::now();
         let t_state_s = io.secs(t_state_ns);
         let result = if release {

@@ -78,6 +78,11 @@ pub(super) fn wire(
     Ok(Wired { session: Some(session), keep, stats, senders, process_id, process_start_ns, end_publisher })
 }
 
+/// A declaration on `key` that Zenoh refused.
+fn derr(key: &str, e: zenoh::Error) -> TransportError {
+    TransportError::Declare { key: key.into(), reason: e.to_string() }
+}
+
 /// Subscribers and tokens, alive while held.
 type Keep = Vec<Box<dyn std::any::Any + Send>>;
 
@@ -184,7 +189,6 @@ fn subscribe_remote_inputs(
     stats: &mut Vec<(String, Arc<StreamStats>)>,
 ) -> Result<(), LaunchError> {
     let producers = cx.producers;
-    let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
     // remote inputs
     for (key, ri) in remote_inputs {
         let st = Arc::new(StreamStats::default());
@@ -239,7 +243,6 @@ fn wire_promises(
     let Cx { graph, plans, is_local_unit, clock_unit, remote_units_exist, .. } = *cx;
     let (promises, producers) = (cx.promises, cx.producers);
     let n_units = plans.len();
-    let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
     // promises: publish ours where someone remote depends on them, receive theirs
     for u in units.iter() {
         let publish = has_remote_consumer[u.id] || (clock_unit == Some(u.id) && remote_units_exist);
@@ -308,7 +311,6 @@ fn declare_tokens(
     keep: &mut Keep,
 ) -> Result<(), LaunchError> {
     let Cx { graph, reg, .. } = *cx;
-    let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
     // liveliness
     for (&oi, _) in cx.member_at {
         let op = &graph.operators[oi];
@@ -349,7 +351,6 @@ fn watch_peers(
     let (promises, producers, stop, peer_lost, running_flag, shutting_down, local_ops) =
         (cx.promises, cx.producers, cx.stop, cx.peer_lost, cx.running, cx.shutting_down, cx.local_ops);
     let machine = cx.machine.map(str::to_string);
-    let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
     let watch = format!("{}/@pf/op/**", graph.name);
     let own = format!("{}/@pf/op/{}/", graph.name, machine.clone().unwrap_or_default());
     let all_local = machine.is_none();
@@ -427,7 +428,6 @@ fn run_end(
     let Cx { graph, clock_op, remote_units_exist, .. } = *cx;
     let (producers, stop) = (cx.producers, cx.stop);
     let member_at = cx.member_at;
-    let derr = |key: &str, e: zenoh::Error| TransportError::Declare { key: key.into(), reason: e.to_string() };
     let mut end_publisher = None;
     // The run ends where its clock runs: the process of the clock source tells the others
     // when its run is over (they stop; a realtime peer would otherwise wait for it forever,
