@@ -18,7 +18,7 @@ fn text(o: &Output) -> String {
 
 /// Runs `palmflow experiment ARGS --out DIR` and returns the folder and its `experiment.json`.
 fn experiment(name: &str, args: &[&str]) -> (PathBuf, Value) {
-    let out = std::env::temp_dir().join(format!("palmflow-e2e-{}-experiment-{name}", std::process::id()));
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("experiment-{name}"));
     let _ = std::fs::remove_dir_all(&out);
     let o = Command::new(env!("CARGO_BIN_EXE_palmflow"))
         .args(["experiment", name, "--jobs", "2", "--settle-s", "1.0", "--out", out.to_str().unwrap()])

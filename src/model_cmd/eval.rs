@@ -241,7 +241,8 @@ mod tests {
     }
 
     fn temp_file(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("palmflow-model-eval-{}", std::process::id()));
+        // One fixed folder (the files are small and named per test): nothing piles up across runs.
+        let dir = std::env::temp_dir().join("palmflow-model-eval");
         std::fs::create_dir_all(&dir).unwrap();
         dir.join(name)
     }
