@@ -47,8 +47,7 @@ impl<O: Operator> OperatorBench<O> {
             return Err(setup_err(format!("required input `{}` is not wired", p.name)));
         }
         let wired_flags = <O::Ports as Ports>::INPUTS.iter().map(|p| wired.contains(&p.name)).collect();
-        let mut setup =
-            Setup::new(name, "bench", <O::Ports as Ports>::INPUTS, <O::Ports as Ports>::OUTPUTS, wired_flags);
+        let mut setup = Setup::new(name, "bench", wired_flags);
         setup.base_dir = base_dir.as_ref().to_path_buf();
         let op = O::new(params, O::Ports::handles(), &mut setup)?;
         Ok(OperatorBench {

@@ -281,10 +281,6 @@ pub struct Setup {
     #[doc(hidden)]
     pub graph: String,
     #[doc(hidden)]
-    pub inputs: &'static [PortDecl],
-    #[doc(hidden)]
-    pub outputs: &'static [PortDecl],
-    #[doc(hidden)]
     pub wired: Vec<bool>,
     #[doc(hidden)]
     pub period_ns: Option<u64>,
@@ -303,18 +299,10 @@ pub struct Setup {
 
 impl Setup {
     #[doc(hidden)]
-    pub fn new(
-        operator: &str,
-        graph: &str,
-        inputs: &'static [PortDecl],
-        outputs: &'static [PortDecl],
-        wired: Vec<bool>,
-    ) -> Setup {
+    pub fn new(operator: &str, graph: &str, wired: Vec<bool>) -> Setup {
         Setup {
             operator: operator.into(),
             graph: graph.into(),
-            inputs,
-            outputs,
             wired,
             period_ns: None,
             clock_step_ns: None,

@@ -230,7 +230,7 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             let op = &mut graph.operators[oi];
             let kind = reg.kind(&op.kind).expect("validated kind");
             let wired: Vec<bool> = kind.inputs.iter().map(|d| op.inputs.iter().any(|e| e.port == d.name)).collect();
-            let mut setup = Setup::new(&op.name, &graph.name, kind.inputs, kind.outputs, wired);
+            let mut setup = Setup::new(&op.name, &graph.name, wired);
             setup.realtime = !lockstep;
             setup.base_dir = graph.file.parent().map(Path::to_path_buf).unwrap_or_default();
             let params = op
