@@ -2,18 +2,21 @@
 # it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
 # time; C3's and the camera pipeline's computation delays are modelled in sim time).
 #
-#   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc --> franka --> sim
+#   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc
 #                                        \--> task --target--> c3;  task --status--> osc (gain schedule), sim (stop)
+#   sim --joint_state--> franka --joint_state--> state, osc;  osc --torque--> franka --torque_cmd--> sim
+#   (franka is the robot boundary: only it talks to the robot, here the simulator)
 #
 # Run:  cargo run --release -- launch graph.yaml
 # Move C3 to another machine: see graphs/two_machines.yaml.
 name: tray-retrieval
 clock: lockstep
 loops:
-  # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
-  # thread, every joint state, in dependency order, at SCHED_FIFO priority 80 where the OS
-  # allows it (a warning says how to allow it otherwise).
-  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+  # The 1 kHz control loop (Franka I/O, state estimation, task sequencer, trajectory, OSC, and
+  # Franka I/O again for the torque): one thread, one cycle per joint state the robot boundary
+  # publishes (each sample of its `robot_state`, here the sim's), in dependency order, at
+  # SCHED_FIFO priority 80 where the OS allows it (a warning says how to allow it otherwise).
+  control: { trigger: franka/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:
     kind: sim
@@ -28,7 +31,7 @@ operators:
   state:
     kind: state_estimation
     loop: control
-    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose }
   task:
     kind: task
     loop: control
@@ -81,7 +84,7 @@ operators:
       schedule:
         - { after_target: 1, controller: {} }
         - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
-    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint, task: task/status }
+    inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint, task: task/status }
   report:
     # At the end: the run summary (operators.report of the run folder's summary.json, or of
     # --summary-json FILE), one line on stderr, and report.html with the figures (fig8.svg,
@@ -96,7 +99,9 @@ operators:
       truth: sim/ground_truth
       state: state/lcs_state
   franka:
+    # The robot boundary, first and last in each cycle: the robot's joint state out to the
+    # stack, then this cycle's OSC torque through the Franka's limits to the robot.
     kind: franka_io
     loop: control
     params: { backend: sim }
-    inputs: { joint_state: sim/joint_state, torque: osc/torque }
+    inputs: { robot_state: sim/joint_state, torque: osc/torque }

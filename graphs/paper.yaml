@@ -14,7 +14,7 @@
 name: tray-retrieval-paper
 clock: lockstep
 loops:
-  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+  control: { trigger: franka/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:
     kind: sim
@@ -28,7 +28,7 @@ operators:
     kind: state_estimation
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose }
   task:
     kind: task
     loop: control
@@ -55,7 +55,7 @@ operators:
     kind: osc
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint }
+    inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint }
   report:
     kind: report
     inputs:
@@ -69,4 +69,4 @@ operators:
     kind: franka_io
     loop: control
     params: { backend: sim }
-    inputs: { joint_state: sim/joint_state, torque: osc/torque }
+    inputs: { robot_state: sim/joint_state, torque: osc/torque }

@@ -27,7 +27,7 @@ loops:
   # The 1 kHz control loop (state estimation, task sequencer, trajectory, OSC, Franka I/O): one
   # thread, every joint state, in dependency order, at SCHED_FIFO priority 80 where the OS
   # allows it (a warning says how to allow it otherwise).
-  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+  control: { trigger: franka/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:
     machine: robot
@@ -46,7 +46,7 @@ operators:
     kind: state_estimation
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose }
   task:
     machine: robot
     kind: task
@@ -99,7 +99,7 @@ operators:
       schedule:
         - { after_target: 1, controller: {} }
         - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
-    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint, task: task/status }
+    inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint, task: task/status }
   report:
     machine: robot
     # At the end: the run summary (operators.report of the run folder's summary.json, or of
@@ -119,4 +119,4 @@ operators:
     kind: franka_io
     loop: control
     params: { backend: sim }
-    inputs: { joint_state: sim/joint_state, torque: osc/torque }
+    inputs: { robot_state: sim/joint_state, torque: osc/torque }

@@ -10,7 +10,7 @@
 name: tray-wall
 clock: lockstep
 loops:
-  control: { trigger: sim/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
+  control: { trigger: franka/joint_state, period: 1ms, deadline: 900us, rt_priority: 80 }
 operators:
   sim:
     kind: sim
@@ -24,7 +24,7 @@ operators:
     kind: state_estimation
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, tray_pose: pose/tray_pose }
+    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose }
   task:
     kind: task
     loop: control
@@ -50,7 +50,7 @@ operators:
     kind: osc
     loop: control
     params: { urdf: ../models/panda_with_disk.urdf }
-    inputs: { joint_state: sim/joint_state, setpoint: trajectory/setpoint }
+    inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint }
   report:
     kind: report
     params: { verdict: { rest_on: palm } }
@@ -65,4 +65,4 @@ operators:
     kind: franka_io
     loop: control
     params: { backend: sim }
-    inputs: { joint_state: sim/joint_state, torque: osc/torque }
+    inputs: { robot_state: sim/joint_state, torque: osc/torque }

@@ -76,7 +76,9 @@ impl<O: Operator> OperatorBench<O> {
         slot.fresh = true;
     }
 
-    /// One activation at graph time `now_ns` (the first one calls [`Operator::start`] first).
+    /// One activation at graph time `now_ns` (the first one calls [`Operator::start`] first):
+    /// [`Operator::tick`], then [`Operator::tick_late`] (the late inputs are those set before
+    /// this call, as if the rest of the loop had produced them).
     pub fn tick(&mut self, now_ns: u64) -> Result<(), OperatorError> {
         self.io.now_ns = now_ns;
         self.io.outputs.iter_mut().for_each(|o| o.dirty = false);
@@ -84,7 +86,8 @@ impl<O: Operator> OperatorBench<O> {
             self.started = true;
             DynOperator::start(&mut self.op, &mut self.io)?;
         }
-        let r = DynOperator::tick(&mut self.op, &mut self.io);
+        let r = DynOperator::tick(&mut self.op, &mut self.io)
+            .and_then(|()| DynOperator::tick_late(&mut self.op, &mut self.io));
         self.io.inputs.iter_mut().for_each(|i| i.fresh = false);
         // Number what was written, as the runtime does when it publishes.
         let decls = <O::Ports as Ports>::OUTPUTS;

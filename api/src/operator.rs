@@ -21,6 +21,12 @@ pub enum InputMode {
     Delayed,
     /// Every sample, in order, one tick per sample (recorders, counters). Bounded in realtime.
     Queued,
+    /// Latest value, read in the operator's second phase ([`Operator::tick_late`]): after every
+    /// other member of its loop has run in this activation. The robot boundary's command input:
+    /// the boundary publishes the measured state first, the loop computes the command from it,
+    /// and the boundary sends that command in the same cycle (ros2_control's read / update /
+    /// write). An edge into a late input from the same loop does not order the loop.
+    Late,
 }
 
 /// A declared, typed input or output port of an operator kind.
@@ -85,6 +91,11 @@ impl PortDecl {
     /// Every sample is delivered ([`InputMode::Queued`]).
     pub const fn queued(mut self) -> Self {
         self.mode = InputMode::Queued;
+        self
+    }
+    /// Read in the second phase of the tick ([`InputMode::Late`]).
+    pub const fn late(mut self) -> Self {
+        self.mode = InputMode::Late;
         self
     }
 }
@@ -246,6 +257,13 @@ pub trait Operator: Send + Sized + 'static {
     }
     /// One activation: read inputs, write outputs. Must not allocate after warm-up.
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
+    /// The second phase of an activation, for a kind with [`InputMode::Late`] inputs: called
+    /// after every other member of the operator's loop has ticked, with the late inputs read.
+    /// Outputs written here are published at the same time as the tick's. Must not allocate.
+    fn tick_late(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let _ = io;
+        Ok(())
+    }
     /// Called once after the last tick.
     fn stop(&mut self) {}
     /// Called once at the end of the run, after every unit of this process has stopped (also when
@@ -348,7 +366,7 @@ impl Setup {
     }
 
     /// Ticks only when one of the inputs given this way has a new sample (default: any
-    /// non-delayed input).
+    /// input that is neither delayed nor late).
     pub fn trigger_on<M>(&mut self, input: &Input<M>) {
         self.triggers.get_or_insert_with(Vec::new).push(input.index);
     }
@@ -493,6 +511,7 @@ impl Io {
 pub trait DynOperator: Send {
     fn start(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError>;
+    fn tick_late(&mut self, io: &mut Io) -> Result<(), OperatorError>;
     fn stop(&mut self);
     fn report(&mut self, run: &RunEnd) -> Option<serde_json::Value>;
 }
@@ -503,6 +522,9 @@ impl<T: Operator> DynOperator for T {
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         Operator::tick(self, io)
+    }
+    fn tick_late(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        Operator::tick_late(self, io)
     }
     fn stop(&mut self) {
         Operator::stop(self)

@@ -65,7 +65,8 @@ pub const fn port_name(ident: &'static str) -> &'static str {
 ///
 /// Each input may name modifiers of its declaration after `=>`: `optional` (may be left
 /// unwired), `delayed` (a feedback edge, [`crate::InputMode::Delayed`]), `queued` (every
-/// sample, [`crate::InputMode::Queued`]), e.g. `torque: JointTorque => optional delayed`. A port
+/// sample, [`crate::InputMode::Queued`]), `late` (read in the second phase of the tick,
+/// [`crate::InputMode::Late`]), e.g. `torque: JointTorque => optional delayed`. A port
 /// named by a keyword takes a raw identifier (`r#in: JointState` is port `in`); a port whose
 /// field is named otherwise says so (`torque_in as "torque": JointTorque`, e.g. an input and
 /// an output of the same name).

@@ -152,9 +152,53 @@ pub(crate) struct Member {
     pub(crate) finished: bool,
     /// Reads of a realtime loop that found the input's queue locked (retried next cycle).
     pub(crate) busy_reads: u64,
+    /// The kind has [`InputMode::Late`] inputs (a second phase, [`DynOperator::tick_late`]).
+    has_late: bool,
 }
 
 impl Member {
+    /// Pulls the inputs of one phase (`late`: the [`InputMode::Late`] ones, else the others)
+    /// visible at `t`.
+    fn pull(&mut self, t: u64, realtime: bool, nonblocking: bool, late: bool) {
+        for (slot, e) in self.io.inputs.iter_mut().zip(&self.in_edges) {
+            let Some((edge, mode)) = e else { continue };
+            if (*mode == InputMode::Late) != late {
+                continue;
+            }
+            slot.fresh = false;
+            let t_vis = match (realtime, mode) {
+                (true, _) => Some(u64::MAX),
+                (false, InputMode::Delayed) => t.checked_sub(1),
+                (false, _) => Some(t),
+            };
+            if let Some(tv) = t_vis {
+                let queued = *mode == InputMode::Queued;
+                let changed = if nonblocking {
+                    edge.try_pull(tv, queued, slot).unwrap_or_else(|| {
+                        self.busy_reads += 1;
+                        false
+                    })
+                } else {
+                    edge.pull(tv, queued, slot)
+                };
+                if changed {
+                    slot.fresh = true;
+                    slot.has = true;
+                }
+            }
+        }
+    }
+
+    /// Publishes the outputs the last phase wrote.
+    fn publish(&mut self, stamp: u64) {
+        for (slot, out) in self.io.outputs.iter_mut().zip(self.outs.iter_mut()) {
+            if slot.dirty {
+                slot.dirty = false;
+                out.publish(&mut *slot.value, stamp);
+            }
+        }
+    }
+
     pub(crate) fn new(
         name: &str,
         op: Box<dyn DynOperator>,
@@ -167,6 +211,7 @@ impl Member {
             op,
             io,
             in_edges: vec![None; inputs.len()],
+            has_late: inputs.iter().any(|p| p.mode == InputMode::Late),
             outs: outputs.iter().map(|p| OutPort::new(format!("{graph}/{name}/{}", p.name), p.erased)).collect(),
             finished: false,
             busy_reads: 0,
@@ -268,37 +313,20 @@ impl Unit {
                 continue;
             }
             m.io.now_ns = t;
-            for (slot, e) in m.io.inputs.iter_mut().zip(&m.in_edges) {
-                slot.fresh = false;
-                let Some((edge, mode)) = e else { continue };
-                let t_vis = match (realtime, mode) {
-                    (true, _) => Some(u64::MAX),
-                    (false, InputMode::Delayed) => t.checked_sub(1),
-                    (false, _) => Some(t),
-                };
-                if let Some(tv) = t_vis {
-                    let queued = *mode == InputMode::Queued;
-                    let changed = if nonblocking {
-                        edge.try_pull(tv, queued, slot).unwrap_or_else(|| {
-                            m.busy_reads += 1;
-                            false
-                        })
-                    } else {
-                        edge.pull(tv, queued, slot)
-                    };
-                    if changed {
-                        slot.fresh = true;
-                        slot.has = true;
-                    }
-                }
-            }
+            m.pull(t, realtime, nonblocking, false);
             m.op.tick(&mut m.io)?;
-            for (slot, out) in m.io.outputs.iter_mut().zip(m.outs.iter_mut()) {
-                if slot.dirty {
-                    slot.dirty = false;
-                    out.publish(&mut *slot.value, stamp);
-                }
+            m.publish(stamp);
+        }
+        // The second phase: members with late inputs (the robot boundary's command) read what
+        // the rest of the loop produced in this activation.
+        for m in &mut self.members {
+            if m.has_late && !m.finished {
+                m.pull(t, realtime, nonblocking, true);
+                m.op.tick_late(&mut m.io)?;
+                m.publish(stamp);
             }
+        }
+        for m in &mut self.members {
             if m.io.finished {
                 m.finished = true;
             }

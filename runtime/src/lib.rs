@@ -8,8 +8,11 @@
 //!   types of `palmflow-messages`), a [`Params`] type and the hooks `new` / `start` / `tick` /
 //!   `stop`. A [`Registry`] built by the binary maps kind names to kinds.
 //! * Scheduling: operators with the same `loop:` run in one thread, in dependency order, once per
-//!   sample of the loop's trigger stream; every other operator has its own thread and runs when
-//!   its inputs change, every period, or (the clock source) every step.
+//!   sample of the loop's trigger stream (a member's output, e.g. the robot boundary's
+//!   `franka/joint_state`, stands for that member's one input from outside the loop); a member
+//!   with `late` inputs (the robot boundary's torque) has a second phase after the rest of the
+//!   loop, in the same cycle. Every other operator has its own thread and runs when its inputs
+//!   change, every period, or (the clock source) every step.
 //! * Clocks: `lockstep` — the clock-source operator owns time `t`; every unit of work publishes a
 //!   promise `G` ("every output with visible time < G is out"), and a unit runs at `t` only when
 //!   all its producers promise `G > t` (`G >= t` over a `.delayed()` feedback edge). An operator

@@ -41,7 +41,12 @@ pub fn mermaid(graph: &Graph, reg: &Registry) -> String {
         let Some(k) = reg.kind(&o.kind) else { continue };
         for e in &o.inputs {
             let ty = k.input(&e.port).map(|p| short(p.ty.name)).unwrap_or("?");
-            let arrow = if e.mode == InputMode::Delayed { "-.->" } else { "-->" };
+            // dotted: a feedback edge (delayed); thick: read in the consumer's second phase (late)
+            let arrow = match e.mode {
+                InputMode::Delayed => "-.->",
+                InputMode::Late => "==>",
+                _ => "-->",
+            };
             let _ = writeln!(s, "  {} {arrow}|\"{}→{}: {ty}\"| {}", e.from.operator, e.from.port, e.port, o.name);
         }
     }

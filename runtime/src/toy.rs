@@ -2,7 +2,8 @@
 //!
 //! They mirror the real graph's shape: a clock source (`toy_plant`, like the simulator) with a
 //! delayed torque input, loop members (`toy_estimator` like state estimation, `toy_ctrl` like the
-//! OSC, `toy_relay`), a slow operator with a modelled latency (`toy_planner`, like C3), and for
+//! OSC, `toy_relay`, and `toy_boundary` like franka_io: the joint state out first, this cycle's
+//! torque out last, in two phases), a slow operator with a modelled latency (`toy_planner`, like C3), and for
 //! transport tests a periodic `toy_source`, a `toy_gain` transform and a `toy_sink` that writes
 //! what it receives to a file.
 
@@ -19,6 +20,7 @@ pub fn register(reg: &mut Registry) {
         .add::<ToyEstimator>("toy_estimator")
         .add::<ToyCtrl>("toy_ctrl")
         .add::<ToyRelay>("toy_relay")
+        .add::<ToyBoundary>("toy_boundary")
         .add::<ToyPlanner>("toy_planner")
         .add::<ToySource>("toy_source")
         .add::<ToyGain>("toy_gain")
@@ -224,6 +226,43 @@ impl Operator for ToyRelay {
         let Some(t) = io.read(&self.tin) else { return Ok(()) };
         let t = JointTorque { stamp_ns: t.stamp_ns, tau: t.tau, ..Default::default() };
         *io.write(&self.tout) = t;
+        Ok(())
+    }
+}
+
+/// The robot boundary in two phases (like franka_io): `tick` forwards the plant's joint state to
+/// the loop, `tick_late` sends the torque the loop computed from it in the same cycle.
+pub struct ToyBoundary {
+    ports: ToyBoundaryPorts,
+}
+palmflow_api::ports! {
+    /// The `ToyBoundary` kind's ports.
+    pub struct ToyBoundaryPorts {
+        inputs {
+            robot_state: JointState,
+            torque: JointTorque => optional late,
+        }
+        outputs {
+            joint_state: JointState,
+            torque_cmd: JointTorque,
+        }
+    }
+}
+
+impl Operator for ToyBoundary {
+    type Params = crate::NoParams;
+    type Ports = ToyBoundaryPorts;
+    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+        Ok(ToyBoundary { ports })
+    }
+    fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let Some(js) = io.read(&self.ports.robot_state).map(|js| js.value.clone()) else { return Ok(()) };
+        io.write(&self.ports.joint_state).clone_from(&js);
+        Ok(())
+    }
+    fn tick_late(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let Some(t) = io.read_fresh(&self.ports.torque).cloned() else { return Ok(()) };
+        io.write(&self.ports.torque_cmd).clone_from(&t);
         Ok(())
     }
 }

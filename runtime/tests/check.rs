@@ -129,6 +129,29 @@ fn cycle_without_delay() {
 }
 
 #[test]
+fn late_input_closes_a_cycle_only_inside_a_loop() {
+    // The robot boundary's late torque input orders nothing inside its loop (lockstep.yaml
+    // loads), but outside a loop the same wiring is a cycle.
+    expect(
+        "late_cycle.yaml",
+        &[("torque: |ctrl/torque", &["cycle without a delay element", "`b`", "late", "one loop"])],
+        1,
+    );
+    let out = Command::new(bin()).arg("check").arg(graphs().join("lockstep.yaml")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn a_loop_triggered_inside_needs_the_members_one_outside_input() {
+    // `est`'s only input comes from inside the loop: nothing from outside would run a cycle.
+    expect(
+        "trigger_inside.yaml",
+        &[("trigger: |est/lcs_state", &["produced inside the loop by `est`", "0 inputs from outside", "robot_state"])],
+        1,
+    );
+}
+
+#[test]
 fn loop_split_across_machines() {
     expect(
         "loop_split.yaml",
@@ -192,8 +215,9 @@ fn mermaid_diagram() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.starts_with("flowchart LR"), "{text}");
     assert!(text.contains("subgraph l_control"), "{text}");
-    assert!(text.contains("plant -->|\"joint_state→joint_state: JointState/1\"| est"), "{text}");
-    assert!(text.contains("relay -.->|\"torque→torque: JointTorque/1\"| plant"), "{text}");
+    assert!(text.contains("plant -->|\"joint_state→robot_state: JointState/1\"| franka"), "{text}");
+    assert!(text.contains("franka -.->|\"torque_cmd→torque: JointTorque/1\"| plant"), "{text}");
+    assert!(text.contains("ctrl ==>|\"torque→torque: JointTorque/1\"| franka"), "{text}");
 }
 
 #[test]

@@ -42,6 +42,18 @@ fn lockstep_runs_are_identical_in_one_and_two_processes() {
 
     let states = messages(&a, "toy/plant/joint_state");
     assert_eq!(states.len(), 1000);
+    // The boundary's two phases: the torque sent to the plant at t is the one the loop computed
+    // at t from the joint state the boundary forwarded at t (no cycle of delay in the loop).
+    let (ctrl, sent) = (messages(&a, "toy/ctrl/torque"), messages(&a, "toy/franka/torque_cmd"));
+    assert_eq!(ctrl.len(), 1000);
+    assert_eq!(sent.len(), ctrl.len());
+    for ((tc, c), (ts, s)) in ctrl.iter().zip(&sent) {
+        assert_eq!((tc, &c["tau"]), (ts, &s["tau"]), "sent in the same cycle");
+    }
+    assert_eq!(
+        messages(&a, "toy/franka/joint_state").iter().map(|m| m.0).collect::<Vec<_>>(),
+        states.iter().map(|m| m.0).collect::<Vec<_>>()
+    );
     let plans = messages(&a, "toy/planner/plan");
     // a plan solved from the state at t is visible at t + 7 ms, and the planner is busy until then
     assert!(!plans.is_empty());

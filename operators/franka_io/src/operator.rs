@@ -1,12 +1,22 @@
-//! The `franka_io` operator (control loop, last): the Franka's limits on the torque command.
+//! The `franka_io` operator: the robot boundary of the control loop, in two phases per cycle
+//! (ros2_control's read / update / write).
 //!
-//! Backend `sim`: takes the OSC torque and the measured joint state, enforces the limits exactly
-//! as the robot does (torque 87/12 N m, rate 1 N m per 1 ms cycle, joint velocity), repeats the
-//! last command when none arrived this cycle, rejects NaN, counts every event, and sends the
-//! result to the simulator. (The `libfranka` backend, for the real robot, is not built yet.)
+//! 1. `tick` (first in the loop): the robot's measured joint state (`robot_state`) goes out on
+//!    `joint_state`, which the rest of the stack (state estimation, OSC) reads. Nothing else in
+//!    a graph talks to the robot.
+//! 2. `tick_late` (after the rest of the loop): the OSC torque of this cycle (`torque`, a late
+//!    input) goes through the Franka's limits exactly as the robot applies them (torque 87/12
+//!    N m, rate 1 N m per 1 ms cycle, joint velocity); a cycle without a command repeats the last
+//!    one, a NaN command is rejected; every event is counted; the result goes to the robot on
+//!    `torque_cmd`, in the same cycle.
+//!
+//! Backend `sim`: the robot is the `sim` operator (`robot_state: sim/joint_state`, and the sim's
+//! `torque` input reads `franka/torque_cmd`); the torque is the full joint torque, gravity
+//! included. A `libfranka` backend would talk to the robot itself and subtract the robot's
+//! gravity model before sending (the Franka adds gravity); it is not built yet.
 
 use crate::{FrankaLimits, Limiter, NJ};
-use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
+use palmflow_api::{Io, Operator, OperatorError, ParamCheck, Params, Setup};
 use palmflow_messages::{FrankaStatus, JointState, JointTorque};
 use serde::{Deserialize, Serialize};
 
@@ -43,25 +53,28 @@ impl Params for FrankaIoParams {
     }
 }
 
-/// Ports: `joint_state` (JointState) and `torque` (JointTorque, optional) in; `torque_cmd`
-/// (JointTorque, to the robot) and `status` (FrankaStatus: limit events) out.
+/// Ports: `robot_state` (JointState, from the backend) and `torque` (JointTorque, optional,
+/// late) in; `joint_state` (JointState, to the stack), `torque_cmd` (JointTorque, to the robot)
+/// and `status` (FrankaStatus: limit events) out.
 pub struct FrankaIoOp {
     limits: FrankaLimits,
     limiter: Option<Limiter>,
-    joint_state: Input<JointState>,
-    torque: Input<JointTorque>,
-    torque_cmd: Output<JointTorque>,
-    status: Output<FrankaStatus>,
+    /// Joint velocity and stamp of this cycle's measurement (read by the late phase).
+    v: [f64; NJ],
+    stamp_ns: u64,
+    measured: bool,
+    ports: FrankaIoPorts,
 }
 
 palmflow_api::ports! {
     /// The `FrankaIoOp` kind's ports.
     pub struct FrankaIoPorts {
         inputs {
-            joint_state: JointState,
-            torque: JointTorque => optional,
+            robot_state: JointState,
+            torque: JointTorque => optional late,
         }
         outputs {
+            joint_state: JointState,
             torque_cmd: JointTorque,
             status: FrankaStatus,
         }
@@ -73,32 +86,32 @@ impl Operator for FrankaIoOp {
     type Ports = FrankaIoPorts;
 
     fn new(p: FrankaIoParams, ports: Self::Ports, _setup: &mut Setup) -> Result<Self, OperatorError> {
-        Ok(Self {
-            limits: p.limits,
-            limiter: None,
-            joint_state: ports.joint_state,
-            torque: ports.torque,
-            torque_cmd: ports.torque_cmd,
-            status: ports.status,
-        })
+        Ok(Self { limits: p.limits, limiter: None, v: [0.0; NJ], stamp_ns: 0, measured: false, ports })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
-        let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
-        let (v, tau_measured, stamp) = (js.v, js.tau_measured, js.stamp_ns);
+        self.measured = false;
+        let Some(js) = io.read(&self.ports.robot_state).map(|js| js.value.clone()) else { return Ok(()) };
+        (self.v, self.stamp_ns) = (js.v, js.stamp_ns);
         // The rate limit starts from the torque the robot applies now (e.g. its gravity hold).
-        let limiter = match &mut self.limiter {
-            Some(l) => l,
-            None => self.limiter.insert(Limiter::new(self.limits, &tau_measured).map_err(|e| io.error(e.to_string()))?),
-        };
-        let cmd: Option<[f64; NJ]> = io.read_fresh(&self.torque).map(|t| t.tau);
-        let (tau, _) = limiter.apply(cmd.as_ref(), &v);
+        if self.limiter.is_none() {
+            self.limiter = Some(Limiter::new(self.limits, &js.tau_measured).map_err(|e| io.error(e.to_string()))?);
+        }
+        io.write(&self.ports.joint_state).clone_from(&js);
+        self.measured = true;
+        Ok(())
+    }
+
+    fn tick_late(&mut self, io: &mut Io) -> Result<(), OperatorError> {
+        let Some(limiter) = self.limiter.as_mut().filter(|_| self.measured) else { return Ok(()) };
+        let cmd: Option<[f64; NJ]> = io.read_fresh(&self.ports.torque).map(|t| t.tau);
+        let (tau, _) = limiter.apply(cmd.as_ref(), &self.v);
         let c = *limiter.counters();
-        let out = io.write(&self.torque_cmd);
-        out.stamp_ns = stamp;
+        let out = io.write(&self.ports.torque_cmd);
+        out.stamp_ns = self.stamp_ns;
         out.tau = tau;
-        let s = io.write(&self.status);
-        s.stamp_ns = stamp;
+        let s = io.write(&self.ports.status);
+        s.stamp_ns = self.stamp_ns;
         s.cycles = c.cycles;
         s.missed = c.missed;
         s.rejected_nan = c.rejected_nan;

@@ -116,7 +116,8 @@ pub struct OscDiagnostics {
 /// What one tick produces.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
 pub struct OscOutput {
-    /// Torque command (7), N m: the total torque `u`, or `u - g(q)` with `hardware`.
+    /// Torque command (7), N m: the total joint torque `u`, gravity included (a robot that adds
+    /// gravity itself has its backend subtract it: franka_io, not the OSC).
     pub tau: [f64; NV],
     /// Outcome of the tick.
     pub status: OscStatus,
@@ -237,14 +238,6 @@ impl Osc {
         for i in 0..NV {
             tau[i] = self.sol.u[i].clamp(self.qp.u_min[i], self.qp.u_max[i]);
         }
-        if self.params.hardware {
-            // Finite q was checked; the model cannot fail on correct lengths.
-            if let Ok(g) = gravity(&self.model, &mut self.data, &state.q) {
-                for i in 0..NV {
-                    tau[i] -= g[i];
-                }
-            }
-        }
         self.out.tau = tau;
         self.out.status = OscStatus::Solved;
         self.last_tau = Some(tau);
@@ -328,8 +321,8 @@ impl Osc {
         d.lambda_des = self.qp.lambda_des.into();
     }
 
-    /// Sends the previous command again; before any command exists, gravity compensation in
-    /// simulation (`g(q)` clamped to the limits, if q is finite) or zero torque on hardware.
+    /// Sends the previous command again; before any command exists, gravity compensation
+    /// (`g(q)` clamped to the limits, if q is finite; else zero).
     fn fallback(&mut self, state: &JointState, status: OscStatus) {
         self.dense.reset_warm_start();
         self.out.status = status;
@@ -338,10 +331,7 @@ impl Osc {
             None => {
                 let mut tau = [0.0; NV];
                 let finite = state.q.iter().all(|x| x.is_finite());
-                if !self.params.hardware
-                    && finite
-                    && let Ok(g) = gravity(&self.model, &mut self.data, &state.q)
-                {
+                if finite && let Ok(g) = gravity(&self.model, &mut self.data, &state.q) {
                     for i in 0..NV {
                         tau[i] = g[i].clamp(self.qp.u_min[i], self.qp.u_max[i]);
                     }

@@ -15,8 +15,8 @@
 //! acceleration bound), EE orientation (flat: identity
 //! quaternion, zero angular velocity), one joint held at a fixed angle (joint 2 at 1.6 rad,
 //! elbow down), and the EE force `lambda_des` from the reference (switchable off,
-//! [`ForceObjective::enabled`]). The command is `u`, or `u - g(q)` on hardware (the Franka adds
-//! gravity). The OSC has no spline and no hold of its own: the trajectory operator samples the
+//! [`ForceObjective::enabled`]). The command is the total joint torque `u`, gravity included
+//! (the Franka adds gravity itself: its franka_io backend subtracts it, not the OSC). The OSC has no spline and no hold of its own: the trajectory operator samples the
 //! plan and decides when to hold; a tick without a (finite) reference only damps the EE
 //! ([`ReferenceMode::Damp`]). A failed QP never reaches the robot: the previous command is
 //! repeated and the failure counted ([`OscDiagnostics`]).

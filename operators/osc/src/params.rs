@@ -94,9 +94,6 @@ pub struct OscParams {
     /// Reflected rotor inertia added to M's diagonal, kg m^2 (e.g.
     /// `palmflow_model::PANDA_REFLECTED_INERTIA`); default none (as the paper's authors).
     pub reflected_inertia_kg_m2: Option<[f64; NV]>,
-    /// Real robot: subtract gravity g(q) from the command, because the Franka adds it;
-    /// default false (simulation: full torque).
-    pub hardware: bool,
     /// QP backend; default `dense`.
     pub solver: SolverKind,
     /// Iteration limit of the dense active-set solver (subproblem solves); default 50.
@@ -115,7 +112,6 @@ impl Default for OscParams {
             acceleration_regularization: 1e-7,
             torque_limit_nm: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
             reflected_inertia_kg_m2: None,
-            hardware: false,
             solver: SolverKind::Dense,
             dense_max_iterations: 50,
         }

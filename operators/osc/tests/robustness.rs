@@ -1,5 +1,5 @@
 //! Bad input and failures: refused references, QP failure and bad-state fallbacks, torque
-//! limits binding in closed loop, hardware gravity removal, parameter validation.
+//! limits binding in closed loop, parameter validation.
 #![allow(clippy::needless_range_loop)]
 
 mod common;
@@ -89,10 +89,6 @@ fn before_any_command_the_fallback_is_gravity_compensation() {
         let lim = osc.params().torque_limit_nm[i];
         assert!((out.tau[i] - g[i].clamp(-lim, lim)).abs() < 1e-12);
     }
-    // On hardware (the robot compensates gravity itself) it is zero torque.
-    let hw = OscParams { hardware: true, ..OscParams::default() };
-    let mut osc = Osc::new(panda_with_disk(), hw).unwrap();
-    assert_eq!(osc.tick(&s, None).tau, [0.0; NV]);
 }
 
 #[test]
@@ -129,28 +125,6 @@ fn torque_limits_bind_and_are_respected_every_cycle() {
     );
     assert!(ticks_active >= 20, "the limits should bind: {ticks_active} ticks");
     assert!(err < 1e-3, "final error {err}");
-}
-
-#[test]
-fn hardware_mode_removes_gravity_from_the_command() {
-    let hw = OscParams { hardware: true, ..OscParams::default() };
-    let mut osc = Osc::new(panda_with_disk(), hw).unwrap();
-    let model = panda_with_disk();
-    let mut data = Data::new(&model);
-    let mut plant = AbaPlant::new(Q_INIT);
-    let tr = EeTrajectory::constant(TARGET, [0.0; 3], 0.0, 100.0).unwrap();
-    for k in 0..2000 {
-        let out = *osc.tick(&plant.state, Some(&at(&tr, k as f64 * DT_S)));
-        let g = gravity(&model, &mut data, &plant.state.q).unwrap().clone();
-        let u = osc.last_qp_torque();
-        let mut applied = [0.0; NV];
-        for i in 0..NV {
-            assert!((out.tau[i] + g[i] - u[i]).abs() < 1e-9);
-            applied[i] = out.tau[i] + g[i]; // what the Franka applies
-        }
-        plant.step(&applied, Vector3::zeros(), DT_S);
-    }
-    assert!((Vector3::from(TARGET) - plant.p_w_ee()).norm() < 1e-3);
 }
 
 #[test]
@@ -239,10 +213,10 @@ fn parameters_are_validated_and_unknown_fields_rejected() {
         assert!(Osc::new(panda_with_disk(), p).is_err());
     }
     // Serde: defaults fill missing fields, unknown fields are errors.
-    let p: OscParams = serde_json::from_str(r#"{"hardware": true, "force": {"enabled": false}}"#).unwrap();
-    assert!(p.hardware && !p.force.enabled && p.force.weight == [1.0; 3]);
+    let p: OscParams = serde_json::from_str(r#"{"dense_max_iterations": 20, "force": {"enabled": false}}"#).unwrap();
+    assert!(p.dense_max_iterations == 20 && !p.force.enabled && p.force.weight == [1.0; 3]);
     assert_eq!(p.position.kp_per_s2, [200.0; 3]);
-    let err = serde_json::from_str::<OscParams>(r#"{"hardwares": true}"#).unwrap_err();
+    let err = serde_json::from_str::<OscParams>(r#"{"hardware": true}"#).unwrap_err();
     assert!(err.to_string().contains("unknown field"), "{err}");
     let err = serde_json::from_str::<OscParams>(r#"{"solver": "osqp"}"#).unwrap_err();
     assert!(err.to_string().contains("unknown variant"), "{err}");

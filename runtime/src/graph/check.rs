@@ -16,17 +16,18 @@ pub(super) fn cycles_and_order(
     edge_locs: &[Vec<Loc>],
     loop_defs: &mut [LoopDef],
 ) {
-    // cycles without a delay element (edges into Delayed inputs are delays)
+    // cycles without a delay element (edges into Delayed inputs are delays; an edge into a Late
+    // input from a member of the same loop is read in the loop's second phase, after its producer)
     let n = ops.len();
+    let same_loop = |a: usize, b: usize| loop_defs.iter().any(|l| l.members.contains(&a) && l.members.contains(&b));
     let mut adj: Vec<Vec<(usize, Loc)>> = vec![Vec::new(); n];
     for (ci, op) in ops.iter().enumerate() {
         for (e, loc) in op.inputs.iter().zip(&edge_locs[ci]) {
-            if e.mode == InputMode::Delayed {
+            let Some(pi) = ops.iter().position(|o| o.name == e.from.operator) else { continue };
+            if e.mode == InputMode::Delayed || (e.mode == InputMode::Late && same_loop(ci, pi)) {
                 continue;
             }
-            if let Some(pi) = ops.iter().position(|o| o.name == e.from.operator) {
-                adj[pi].push((ci, *loc));
-            }
+            adj[pi].push((ci, *loc));
         }
     }
     for scc in strongly_connected(&adj) {
@@ -42,7 +43,7 @@ pub(super) fn cycles_and_order(
             .min()
             .unwrap_or(op_locs[scc[0]]);
         cx.err(loc, format!(
-            "cycle without a delay element through operators {}; declare one input of the cycle `.delayed()` (a feedback edge, e.g. the simulator's torque input)",
+            "cycle without a delay element through operators {}; declare one input of the cycle `.delayed()` (a feedback edge, e.g. the simulator's torque input), or, if the cycle closes on a `late` input (e.g. franka_io's torque), put its operators in one loop",
             names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(" -> ")
         ));
     }

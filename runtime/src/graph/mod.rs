@@ -152,7 +152,9 @@ impl fmt::Display for StreamRef {
 pub struct LoopDef {
     /// Name (also the diagnostics stream `<graph>/<loop>/diagnostics`).
     pub name: String,
-    /// Stream whose every sample runs one cycle.
+    /// Stream whose every sample runs one cycle. A trigger named as a member's output (e.g.
+    /// `franka/joint_state`, the robot boundary's) resolves to that member's one input from
+    /// outside the loop (e.g. `sim/joint_state`).
     pub trigger: StreamRef,
     /// Nominal period, ns (informative).
     pub period_ns: Option<u64>,

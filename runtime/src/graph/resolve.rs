@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use super::parse::{RawGraph, RawLoopDef, RawOp};
 use super::{Ctx, Diagnostic, InputEdge, LoopDef, OperatorDef, StreamRef, parse_stream};
 use crate::node::Loc;
+use crate::operator::InputMode;
 use crate::registry::{KindSpec, Registry};
 
 /// The operators, resolved, with where each was defined and where each of its inputs was wired.
@@ -183,6 +184,7 @@ pub(super) fn loops(cx: &mut Ctx, loops: &[RawLoopDef], ops: &[OperatorDef], reg
                 ),
             );
         }
+        let mut trigger = lp.trigger.as_ref().map(|t| t.0.clone());
         if let Some((t, tloc)) = &lp.trigger {
             match ops.iter().find(|o| o.name == t.operator) {
                 None => cx.err(*tloc, format!("loop `{}`: trigger `{t}` names no operator of the graph", lp.name)),
@@ -199,18 +201,32 @@ pub(super) fn loops(cx: &mut Ctx, loops: &[RawLoopDef], ops: &[OperatorDef], reg
                         }
                     }
                     if o.loop_name.as_deref() == Some(&lp.name) {
-                        cx.err(*tloc, format!("loop `{}`: trigger `{t}` is produced inside the loop; trigger a loop from outside (e.g. the simulator's or robot's state stream)", lp.name));
+                        // A member's output (the robot boundary's joint state): the loop runs on
+                        // every sample of that member's one input from outside the loop.
+                        let outside: Vec<&StreamRef> = o
+                            .inputs
+                            .iter()
+                            .filter(|e| !matches!(e.mode, InputMode::Delayed | InputMode::Late))
+                            .filter(|e| !members.iter().any(|&m| ops[m].name == e.from.operator))
+                            .map(|e| &e.from)
+                            .collect();
+                        match outside[..] {
+                            [upstream] => trigger = Some(upstream.clone()),
+                            _ => cx.err(*tloc, format!(
+                                "loop `{}`: trigger `{t}` is produced inside the loop by `{}`, which has {} inputs from outside it ({}); a loop triggered by a member's output runs on that member's one input from outside the loop (e.g. franka_io's `robot_state`): wire exactly one, or trigger the loop from outside",
+                                lp.name,
+                                o.name,
+                                outside.len(),
+                                outside.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+                            )),
+                        }
                     }
                 }
             }
         }
         loop_defs.push(LoopDef {
             name: lp.name.clone(),
-            trigger: lp
-                .trigger
-                .as_ref()
-                .map(|t| t.0.clone())
-                .unwrap_or(StreamRef { operator: String::new(), port: String::new() }),
+            trigger: trigger.unwrap_or(StreamRef { operator: String::new(), port: String::new() }),
             period_ns: lp.period_ns,
             deadline_ns: lp.deadline_ns,
             rt_priority: lp.rt_priority,

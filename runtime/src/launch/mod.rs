@@ -364,7 +364,12 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
             } else {
                 let wanted: Vec<usize> = match &setup.triggers {
                     Some(t) => t.clone(),
-                    None => op.inputs.iter().filter(|e| e.mode != InputMode::Delayed).map(|e| e.port_index).collect(),
+                    None => op
+                        .inputs
+                        .iter()
+                        .filter(|e| !matches!(e.mode, InputMode::Delayed | InputMode::Late))
+                        .map(|e| e.port_index)
+                        .collect(),
                 };
                 let srcs: Vec<usize> =
                     wanted.into_iter().filter(|&i| units[lu].members[0].in_edges[i].is_some()).collect();

@@ -5,10 +5,10 @@ machines:
   robot: {}
   mpc: {}
 loops:
-  control: { trigger: plant/joint_state, period: 1ms, deadline: 900us }
+  control: { trigger: franka/joint_state, period: 1ms, deadline: 900us }
 operators:
-  plant: { kind: toy_plant, machine: robot, inputs: { torque: relay/torque } }
-  est: { kind: toy_estimator, machine: robot, loop: control, inputs: { joint_state: plant/joint_state } }
+  plant: { kind: toy_plant, machine: robot, inputs: { torque: franka/torque_cmd } }
+  est: { kind: toy_estimator, machine: robot, loop: control, inputs: { joint_state: franka/joint_state } }
   ctrl: { kind: toy_ctrl, machine: robot, loop: control, params: { kp: 30.0 }, inputs: { state: est/lcs_state, plan: planner/plan } }
-  relay: { kind: toy_relay, machine: robot, loop: control, inputs: { torque: ctrl/torque } }
+  franka: { kind: toy_boundary, machine: robot, loop: control, inputs: { robot_state: plant/joint_state, torque: ctrl/torque } }
   planner: { kind: toy_planner, machine: mpc, params: { latency_s: 0.007, work_max_s: 0.002 }, inputs: { state: est/lcs_state } }
