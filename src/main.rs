@@ -7,7 +7,21 @@ use std::process::ExitCode;
 mod experiment;
 mod model_cmd;
 
+/// The binary's commands beside the runtime's.
+#[derive(clap::Subcommand, Debug)]
+enum Commands {
+    /// The robot model's tools.
+    Model {
+        #[command(subcommand)]
+        command: model_cmd::ModelCommand,
+    },
+    /// Runs one of the paper's experiments through the real graph, judged by ground truth.
+    Experiment(experiment::ExperimentArgs),
+}
+
 fn main() -> ExitCode {
-    let extra = |args: &[String]| model_cmd::dispatch(args).or_else(|| experiment::dispatch(args));
-    palmflow_runtime::cli::main_with(palmflow::registry(), Some(&extra))
+    palmflow_cli::main_with(palmflow::registry(), |c: Commands| match c {
+        Commands::Model { command } => model_cmd::run(command),
+        Commands::Experiment(args) => experiment::run(args),
+    })
 }

@@ -35,7 +35,10 @@
 //! | execution | [`exec`] (units, loops, the lockstep promises), [`record`] (MCAP) |
 //! | transport | [`transport`] (Zenoh sessions, QoS, liveliness, producers, the loop's sender thread) |
 //! | launch | [`launch`] (wires a graph onto units and, in `launch/wiring.rs`, onto Zenoh; runs it) |
-//! | tools | [`monitor`], [`mermaid`], [`bench`], [`cli`] (the commands the binary dispatches to) |
+//!
+//! The commands (`launch`, `check`, `graph`, `list`, `echo`, `hz`, `record`, `bench`), the
+//! monitors and the Mermaid printer are the `palmflow-cli` crate, above this one; the toy kinds
+//! of the runtime's tests are `palmflow-toy` (`testing/toy`).
 //!
 //! # An operator
 //!
@@ -58,19 +61,13 @@
     clippy::for_kv_map
 )]
 
-pub mod bench;
-pub mod cli;
 pub mod exec;
 pub mod graph;
 pub mod launch;
-pub mod mermaid;
-pub mod monitor;
 pub mod node;
 pub mod record;
 mod registry;
 pub mod rt;
-#[doc(hidden)]
-pub mod toy;
 pub mod transport;
 
 pub use graph::{ClockMode, Graph, Overrides, load_file};

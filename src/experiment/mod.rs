@@ -25,7 +25,7 @@ mod stats;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, ValueEnum};
+use clap::ValueEnum;
 use serde::Serialize;
 
 use runner::{RunResult, RunSpec};
@@ -44,9 +44,8 @@ pub enum Name {
     Paper,
 }
 
-/// Runs one of the paper's experiments through the real graph, judged by ground truth.
-#[derive(Parser, Debug, Clone)]
-#[command(name = "palmflow experiment")]
+/// The arguments of `palmflow experiment`.
+#[derive(clap::Args, Debug, Clone)]
 pub struct ExperimentArgs {
     /// Which experiment.
     pub name: Name,
@@ -462,7 +461,7 @@ pub fn experiment(args: &ExperimentArgs) -> Result<ExperimentSummary, String> {
     let default_graph = if args.name == Name::Paper { "graphs/paper.yaml" } else { "graph.yaml" };
     let graph = args.graph.clone().unwrap_or_else(|| PathBuf::from(default_graph));
     let label = format!("experiment-{:?}", args.name).to_lowercase();
-    let dir = args.out.clone().unwrap_or_else(|| palmflow_runtime::cli::default_run_dir(&label, None));
+    let dir = args.out.clone().unwrap_or_else(|| palmflow_cli::default_run_dir(&label, None));
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create the experiment folder {}: {e}", dir.display()))?;
     let names = match args.name {
         Name::Paper => {
@@ -491,26 +490,16 @@ pub fn experiment(args: &ExperimentArgs) -> Result<ExperimentSummary, String> {
     Ok(summary)
 }
 
-/// Handles `palmflow experiment ...`; `None` for every other command.
-pub fn dispatch(args: &[String]) -> Option<ExitCode> {
-    if args.get(1).map(String::as_str) != Some("experiment") {
-        return None;
-    }
-    let parsed = match ExperimentArgs::try_parse_from(args.iter().skip(1)) {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return Some(if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS });
-        }
-    };
-    palmflow_runtime::cli::init_logging();
-    Some(match experiment(&parsed) {
+/// Runs `palmflow experiment ...`.
+pub fn run(parsed: ExperimentArgs) -> ExitCode {
+    palmflow_cli::init_logging();
+    match experiment(&parsed) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("palmflow experiment: {e}");
             ExitCode::FAILURE
         }
-    })
+    }
 }
 
 #[cfg(test)]

@@ -4,14 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::Parser;
-
 mod eval;
 
-/// Evaluates M, nle, g, RNEA, ABA, frame poses and Jacobians for every case of IN.json.
-#[derive(Parser, Debug)]
-#[command(name = "palmflow model eval")]
-struct EvalArgs {
+/// The arguments of `palmflow model eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
     /// Robot URDF.
     #[arg(long)]
     urdf: PathBuf,
@@ -23,23 +20,17 @@ struct EvalArgs {
     out: PathBuf,
 }
 
-/// Handles `palmflow model ...`; `None` lets the runtime handle every other command.
-pub fn dispatch(args: &[String]) -> Option<ExitCode> {
-    if args.get(1).map(String::as_str) != Some("model") {
-        return None;
-    }
-    if args.get(2).map(String::as_str) != Some("eval") {
-        eprintln!("usage: palmflow model eval --urdf FILE --cases IN.json --out OUT.json");
-        return Some(ExitCode::from(2));
-    }
-    let parsed = match EvalArgs::try_parse_from(args.iter().skip(2)) {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return Some(if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS });
-        }
-    };
-    Some(match eval::run(&parsed.urdf, &parsed.cases, &parsed.out) {
+/// `palmflow model ...`: the robot model's tools.
+#[derive(clap::Subcommand, Debug)]
+pub enum ModelCommand {
+    /// Evaluates M, nle, g, RNEA, ABA, frame poses and Jacobians for every case of IN.json.
+    Eval(EvalArgs),
+}
+
+/// Runs `palmflow model ...`.
+pub fn run(command: ModelCommand) -> ExitCode {
+    let ModelCommand::Eval(parsed) = command;
+    match eval::run(&parsed.urdf, &parsed.cases, &parsed.out) {
         Ok(()) => {
             println!("wrote {}", parsed.out.display());
             ExitCode::SUCCESS
@@ -48,5 +39,5 @@ pub fn dispatch(args: &[String]) -> Option<ExitCode> {
             eprintln!("palmflow model eval: {e}");
             ExitCode::FAILURE
         }
-    })
+    }
 }

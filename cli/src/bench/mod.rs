@@ -11,8 +11,9 @@ use std::time::{Duration, Instant};
 
 use palmflow_messages::JointState;
 
-use crate::edge::{Erased, Signal};
-use crate::operator::{InSlot, SampleMeta};
+use palmflow_api::SampleMeta;
+use palmflow_api::edge::InSlot;
+use palmflow_api::edge::{Erased, Signal};
 
 /// p50 / p99 / max of samples, µs.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -99,11 +100,16 @@ pub fn in_process_cross_thread(n: usize) -> Pcts {
 /// Runtime cost of one activation of a loop of four trivial operators (toy estimator, ctrl,
 /// relay, relay), plant excluded.
 pub fn loop_tick(n: usize) -> Result<Pcts, String> {
-    let mut reg = crate::Registry::new();
-    crate::toy::register(&mut reg);
-    let g = crate::graph::load(std::path::Path::new("bench.yaml"), FOUR_OP_LOOP, &reg, &Default::default())
-        .map_err(|e| e.to_string())?;
-    let mut h = crate::launch::Harness::new(g, &reg).map_err(|e| e.to_string())?;
+    let mut reg = palmflow_runtime::Registry::new();
+    palmflow_toy::register(&mut reg);
+    let g = palmflow_runtime::graph::load(
+        std::path::Path::new("bench.yaml"),
+        palmflow_toy::FOUR_OP_LOOP,
+        &reg,
+        &Default::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut h = palmflow_runtime::launch::Harness::new(g, &reg).map_err(|e| e.to_string())?;
     let mut v = Vec::with_capacity(n);
     for k in 0..(n + 200) as u64 {
         let t_ns = k * 1_000_000;
@@ -116,20 +122,6 @@ pub fn loop_tick(n: usize) -> Result<Pcts, String> {
     }
     Ok(pcts(v))
 }
-
-/// A plant and a loop of four trivial operators.
-pub const FOUR_OP_LOOP: &str = r#"
-name: bench
-clock: lockstep
-loops:
-  control: { trigger: plant/joint_state }
-operators:
-  plant: { kind: toy_plant, inputs: { torque: relay2/torque } }
-  est: { kind: toy_estimator, loop: control, inputs: { joint_state: plant/joint_state } }
-  ctrl: { kind: toy_ctrl, loop: control, inputs: { state: est/lcs_state } }
-  relay: { kind: toy_relay, loop: control, inputs: { torque: ctrl/torque } }
-  relay2: { kind: toy_relay, loop: control, inputs: { torque: relay/torque } }
-"#;
 
 /// The CLI entry: the whole bench, or one role process of the cross-process hop.
 pub fn transport_cli(json: bool, samples: usize, only: &[String], role: Option<RoleArgs>) -> ExitCode {

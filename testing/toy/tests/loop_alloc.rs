@@ -8,8 +8,8 @@ static A: Counting = Counting;
 
 fn four_op_loop(clock: &str, opts: &palmflow_runtime::launch::LaunchOptions) -> palmflow_runtime::launch::Harness {
     let mut reg = palmflow_runtime::Registry::new();
-    palmflow_runtime::toy::register(&mut reg);
-    let yaml = palmflow_runtime::bench::FOUR_OP_LOOP.replace("clock: lockstep", &format!("clock: {clock}"));
+    palmflow_toy::register(&mut reg);
+    let yaml = palmflow_toy::FOUR_OP_LOOP.replace("clock: lockstep", &format!("clock: {clock}"));
     let g =
         palmflow_runtime::graph::load(std::path::Path::new("bench.yaml"), &yaml, &reg, &Default::default()).unwrap();
     palmflow_runtime::launch::Harness::with_options(g, &reg, opts).unwrap()

@@ -3,9 +3,9 @@
 
 use std::fmt::Write;
 
-use crate::graph::Graph;
-use crate::operator::InputMode;
-use crate::registry::Registry;
+use palmflow_api::InputMode;
+use palmflow_runtime::Registry;
+use palmflow_runtime::graph::Graph;
 
 fn short(ty: &str) -> &str {
     ty.strip_prefix("palmflow/").unwrap_or(ty)
@@ -19,7 +19,7 @@ pub fn mermaid(graph: &Graph, reg: &Registry) -> String {
     for m in &graph.machines {
         let _ = writeln!(s, "  subgraph m_{0}[\"machine {0}\"]", m.name);
         for lp in &graph.loops {
-            let members: Vec<&crate::graph::OperatorDef> =
+            let members: Vec<&palmflow_runtime::graph::OperatorDef> =
                 lp.members.iter().map(|&i| &graph.operators[i]).filter(|o| o.machine == m.name).collect();
             if members.is_empty() {
                 continue;

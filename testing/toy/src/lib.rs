@@ -1,4 +1,5 @@
-//! Toy operator kinds for the runtime's own tests and benchmarks (not part of the product).
+//! palmflow-toy: toy operator kinds for the runtime's tests and the runtime bench (not part of
+//! the product; `palmflow-toy`, the CLI with these kinds, is a binary of `palmflow-cli`).
 //!
 //! They mirror the real graph's shape: a clock source (`toy_plant`, like the simulator) with a
 //! delayed torque input, loop members (`toy_estimator` like state estimation, `toy_ctrl` like the
@@ -12,7 +13,8 @@ use std::time::Duration;
 
 use palmflow_messages::{C3Plan, JointState, JointTorque, LcsState};
 
-use crate::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Registry, Setup};
+use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
+use palmflow_runtime::Registry;
 
 /// Registers every toy kind.
 pub fn register(reg: &mut Registry) {
@@ -84,9 +86,9 @@ impl Operator for ToyPlant {
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         if self.ticks > 0 {
             let tau = io.read(&self.torque).map(|t| t.tau).unwrap_or([0.0; 7]);
-            for j in 0..7 {
-                self.v[j] += self.p.dt_s * (tau[j] - self.p.damping * self.v[j]);
-                self.q[j] += self.p.dt_s * self.v[j];
+            for ((q, v), tau) in self.q.iter_mut().zip(&mut self.v).zip(tau) {
+                *v += self.p.dt_s * (tau - self.p.damping * *v);
+                *q += self.p.dt_s * *v;
             }
         }
         let now = io.now_ns();
@@ -117,9 +119,9 @@ palmflow_api::ports! {
 }
 
 impl Operator for ToyEstimator {
-    type Params = crate::NoParams;
+    type Params = palmflow_api::NoParams;
     type Ports = ToyEstimatorPorts;
-    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(_: palmflow_api::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
         Ok(ToyEstimator { js: ports.joint_state, out: ports.lcs_state })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -184,10 +186,10 @@ impl Operator for ToyCtrl {
         let Some(x) = io.read(&self.state) else { return Ok(()) };
         let (x, stamp) = (x.x, x.stamp_ns);
         let mut target = [0.0; 7];
-        if let Some(plan) = io.read(&self.plan) {
-            if let Some(k) = plan.x.first() {
-                target.copy_from_slice(&k[..7]);
-            }
+        if let Some(plan) = io.read(&self.plan)
+            && let Some(k) = plan.x.first()
+        {
+            target.copy_from_slice(&k[..7]);
         }
         let (kp, kd) = (self.p.kp, self.p.kd);
         let out = io.write(&self.torque);
@@ -217,9 +219,9 @@ palmflow_api::ports! {
 }
 
 impl Operator for ToyRelay {
-    type Params = crate::NoParams;
+    type Params = palmflow_api::NoParams;
     type Ports = ToyRelayPorts;
-    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(_: palmflow_api::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
         Ok(ToyRelay { tin: ports.tin, tout: ports.tout })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -250,9 +252,9 @@ palmflow_api::ports! {
 }
 
 impl Operator for ToyBoundary {
-    type Params = crate::NoParams;
+    type Params = palmflow_api::NoParams;
     type Ports = ToyBoundaryPorts;
-    fn new(_: crate::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
+    fn new(_: palmflow_api::NoParams, ports: Self::Ports, _s: &mut Setup) -> Result<Self, OperatorError> {
         Ok(ToyBoundary { ports })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -319,7 +321,9 @@ impl Operator for ToyPlanner {
     type Ports = ToyPlannerPorts;
     fn new(p: PlannerParams, ports: Self::Ports, s: &mut Setup) -> Result<Self, OperatorError> {
         s.set_latency(Duration::from_secs_f64(p.latency_s));
-        let rng = crate::exec::wall_ns() | 1;
+        // seeded from the wall clock: the work's length is random, never its result
+        let rng =
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64) | 1;
         Ok(ToyPlanner { p, rng, state: ports.state, plan: ports.plan })
     }
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
@@ -519,3 +523,17 @@ impl Operator for ToySink {
         }
     }
 }
+
+/// A plant and a loop of four trivial operators.
+pub const FOUR_OP_LOOP: &str = r#"
+name: bench
+clock: lockstep
+loops:
+  control: { trigger: plant/joint_state }
+operators:
+  plant: { kind: toy_plant, inputs: { torque: relay2/torque } }
+  est: { kind: toy_estimator, loop: control, inputs: { joint_state: plant/joint_state } }
+  ctrl: { kind: toy_ctrl, loop: control, inputs: { state: est/lcs_state } }
+  relay: { kind: toy_relay, loop: control, inputs: { torque: ctrl/torque } }
+  relay2: { kind: toy_relay, loop: control, inputs: { torque: relay/torque } }
+"#;

@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 use palmflow_messages::decode_header;
 use zenoh::{Session, Wait};
 
-use crate::record::{McapSink, Recorded};
-use crate::registry::Registry;
-use crate::transport::{TransportError, live_tokens};
+use palmflow_runtime::Registry;
+use palmflow_runtime::record::{McapSink, Recorded};
+use palmflow_runtime::transport::{TransportError, live_tokens};
 
 /// A live operator or stream seen through liveliness.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
@@ -28,7 +28,7 @@ pub fn list(session: &Session, graph: Option<&str>) -> Listing {
     let g = graph.unwrap_or("*");
     let mut operators = Vec::new();
     for k in live_tokens(session, &format!("{g}/@pf/op/**"), Duration::from_secs(1)) {
-        if let Some(t) = crate::transport::OpToken::parse(&k) {
+        if let Some(t) = palmflow_runtime::transport::OpToken::parse(&k) {
             operators.push((t.graph.into(), t.machine.into(), t.op.into(), t.kind.into()));
         }
     }
@@ -42,11 +42,17 @@ pub fn list(session: &Session, graph: Option<&str>) -> Listing {
     Listing { operators, streams }
 }
 
+/// A received sample: its key, its bytes, when it arrived.
+type Raw = (String, Vec<u8>, Instant);
+
+/// A message type's name and its JSON schema.
+type Schema = (&'static str, fn() -> serde_json::Value);
+
 /// Receives raw samples of `key_expr` into a channel.
 fn subscribe(
     session: &Session,
     key_expr: &str,
-) -> Result<(zenoh::pubsub::Subscriber<()>, mpsc::Receiver<(String, Vec<u8>, Instant)>), TransportError> {
+) -> Result<(zenoh::pubsub::Subscriber<()>, mpsc::Receiver<Raw>), TransportError> {
     let (tx, rx) = mpsc::channel();
     let tx = Mutex::new(tx);
     let sub = session
@@ -189,7 +195,7 @@ pub fn record(
     path: &Path,
     limits: Limits,
     stop: &Arc<AtomicBool>,
-) -> Result<u64, crate::launch::LaunchError> {
+) -> Result<u64, palmflow_runtime::launch::LaunchError> {
     let keys: Vec<String> = if streams.is_empty() { vec!["**".into()] } else { streams.to_vec() };
     let mut subs = Vec::new();
     let (tx, rx) = mpsc::channel();
@@ -207,8 +213,7 @@ pub fn record(
     }
     drop(tx);
     let start = Instant::now();
-    let schemas: Vec<(&'static str, fn() -> serde_json::Value)> =
-        reg.messages().iter().map(|t| (t.name, t.json_schema)).collect();
+    let schemas: Vec<Schema> = reg.messages().iter().map(|t| (t.name, t.json_schema)).collect();
     let mut sink = McapSink::create(
         path,
         Box::new(move |name| schemas.iter().find(|(n, _)| *n == name).map(|(_, schema)| schema())),

@@ -29,7 +29,7 @@ fn lowlatency_transport_and_net_runtime_no_loss() {
     let sink = dir.join("sink.txt");
     let cfg =
         ["--zenoh-cfg", "transport/unicast/lowlatency:true", "--zenoh-cfg", "transport/unicast/qos/enabled:false"];
-    let env = [("ZENOH_RUNTIME", palmflow_runtime::bench::hop::NET_RUNTIME)];
+    let env = [("ZENOH_RUNTIME", palmflow_cli::bench::hop::NET_RUNTIME)];
     let (a, b) = run_pipeline_env(&cfg, &cfg, &sink, 3000, &env);
     assert!(a.status.success(), "a: {}", stderr(&a));
     assert!(b.status.success(), "b: {}", stderr(&b));

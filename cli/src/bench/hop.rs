@@ -162,7 +162,7 @@ fn setup_named(name: &str) -> Result<&'static Setup, String> {
 }
 
 fn open(setup: &Setup, listen: Option<&str>, connect: Option<&str>) -> Result<zenoh::Session, String> {
-    crate::transport::open_session(&crate::transport::SessionConfig {
+    palmflow_runtime::transport::open_session(&palmflow_runtime::transport::SessionConfig {
         listen: listen.map(|e| vec![e.to_string()]).unwrap_or_default(),
         connect: connect.map(|e| vec![e.to_string()]).unwrap_or_default(),
         extra: setup.keys.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
@@ -315,10 +315,10 @@ fn client(endpoint: &str, setup: &Setup, samples: usize) -> Result<(), String> {
             let t = Instant::now();
             stamped(seq, &mut bytes);
             ping.put(bytes.clone()).wait().map_err(|e| e.to_string())?;
-            if let Ok(back) = rx.recv_timeout(Duration::from_millis(500)) {
-                if seq >= WARMUP {
-                    rtt.push((back - t).as_nanos() as u64);
-                }
+            if let Ok(back) = rx.recv_timeout(Duration::from_millis(500))
+                && seq >= WARMUP
+            {
+                rtt.push((back - t).as_nanos() as u64);
             }
         }
         report.zenoh.push((q.name.to_string(), rtt));

@@ -1,23 +1,34 @@
-//! The `palmflow` command line. A binary calls [`main_with`] with its [`Registry`].
+//! palmflow-cli: the `palmflow` commands over the runtime (`launch`, `check`, `graph`, `list`,
+//! `echo`, `hz`, `record`, `bench`), the monitors ([`monitor`]), the Mermaid printer
+//! ([`mermaid`]) and the benches ([`bench`]). A binary calls [`main_with`] with its
+//! [`Registry`] and its own subcommands.
+
+pub mod bench;
+pub mod mermaid;
+pub mod monitor;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::graph::{Overrides, load_file};
-use crate::registry::Registry;
+use palmflow_runtime::Registry;
+use palmflow_runtime::graph::{Overrides, load_file};
 
 /// palmflow: run and inspect dataflow graphs of typed operators over Zenoh.
 #[derive(Parser, Debug)]
-#[command(name = "palmflow", version, about)]
-pub struct Cli {
+#[command(name = "palmflow", version)]
+pub struct Cli<E: Subcommand> {
     #[command(subcommand)]
-    command: Command,
+    command: Command<E>,
 }
 
+/// A binary without commands of its own.
 #[derive(Subcommand, Debug)]
-enum Command {
+pub enum NoCommands {}
+
+#[derive(Subcommand, Debug)]
+enum Command<E: Subcommand> {
     /// Validate a graph file; prints every error as FILE:LINE:COL: message. Exit 0 if valid.
     Check {
         /// Graph file.
@@ -76,6 +87,9 @@ enum Command {
         #[command(subcommand)]
         what: BenchWhat,
     },
+    /// The binary's own commands.
+    #[command(flatten)]
+    Binary(E),
 }
 
 #[derive(Subcommand, Debug)]
@@ -119,9 +133,9 @@ struct NetArgs {
 }
 
 impl NetArgs {
-    fn session(&self) -> Result<zenoh::Session, crate::transport::TransportError> {
+    fn session(&self) -> Result<zenoh::Session, palmflow_runtime::transport::TransportError> {
         let connect = if self.connect.is_empty() { vec![DEFAULT_ENDPOINT.to_string()] } else { self.connect.clone() };
-        crate::transport::open_session(&crate::transport::SessionConfig {
+        palmflow_runtime::transport::open_session(&palmflow_runtime::transport::SessionConfig {
             connect,
             extra: self.zenoh_cfg.clone(),
             ..Default::default()
@@ -145,7 +159,7 @@ struct LimitArgs {
     #[arg(long)]
     count: Option<u64>,
     /// Stop after this long (`5s`).
-    #[arg(long, value_parser = crate::graph::parse_duration)]
+    #[arg(long, value_parser = palmflow_runtime::graph::parse_duration)]
     duration: Option<u64>,
 }
 
@@ -169,11 +183,11 @@ struct LaunchArgs {
     #[arg(long = "set", value_parser = Overrides::parse_set)]
     set: Vec<(String, String, String)>,
     /// Stop after this much graph time (`10s`, `500ms`; sim time in lockstep graphs).
-    #[arg(long, value_parser = crate::graph::parse_duration)]
+    #[arg(long, value_parser = palmflow_runtime::graph::parse_duration)]
     duration: Option<u64>,
     /// Run with this clock instead of the file's `clock:` (`lockstep` or `realtime`).
     #[arg(long, value_parser = parse_clock)]
-    clock: Option<crate::ClockMode>,
+    clock: Option<palmflow_runtime::ClockMode>,
     /// Zenoh endpoint to listen on (repeatable; overrides the machine's config file).
     #[arg(long)]
     listen: Vec<String>,
@@ -226,27 +240,25 @@ pub fn default_run_dir(graph: &str, machine: Option<&str>) -> PathBuf {
     PathBuf::from("runs").join(name)
 }
 
-/// Runs the CLI with `registry`. `extra` handles subcommands the runtime does not know (given
-/// the raw arguments); return `None` from it to fall through to the runtime's commands.
-pub fn main_with(registry: Registry, extra: Option<&dyn Fn(&[String]) -> Option<ExitCode>>) -> ExitCode {
-    let args: Vec<String> = std::env::args().collect();
-    if let Some(f) = extra {
-        if let Some(code) = f(&args) {
-            return code;
-        }
-    }
-    let cli = match Cli::try_parse_from(&args) {
+/// Runs the CLI with `registry`: the runtime's commands and the binary's own, `E` (a clap
+/// subcommand enum, [`NoCommands`] for none), which `binary` runs.
+pub fn main_with<E: Subcommand>(registry: Registry, binary: impl FnOnce(E) -> ExitCode) -> ExitCode {
+    let cli = match Cli::<E>::try_parse() {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
             return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
         }
     };
-    run(cli, &registry)
+    match cli.command {
+        Command::Binary(e) => binary(e),
+        command => run(command, &registry),
+    }
 }
 
-fn run(cli: Cli, reg: &Registry) -> ExitCode {
-    match cli.command {
+fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
+    match command {
+        Command::Binary(_) => unreachable!("the binary's commands are run by main_with"),
         Command::Check { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
                 println!(
@@ -369,10 +381,10 @@ pub fn stop_on_signal() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
     stop
 }
 
-fn parse_clock(s: &str) -> Result<crate::ClockMode, String> {
+fn parse_clock(s: &str) -> Result<palmflow_runtime::ClockMode, String> {
     match s {
-        "lockstep" => Ok(crate::ClockMode::Lockstep),
-        "realtime" => Ok(crate::ClockMode::Realtime),
+        "lockstep" => Ok(palmflow_runtime::ClockMode::Lockstep),
+        "realtime" => Ok(palmflow_runtime::ClockMode::Realtime),
         _ => Err(format!("`{s}`: expected `lockstep` or `realtime`")),
     }
 }
@@ -395,7 +407,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
     let session = if args.no_zenoh {
         None
     } else {
-        let mut cfg = crate::transport::SessionConfig {
+        let mut cfg = palmflow_runtime::transport::SessionConfig {
             file: machine_file.clone(),
             listen: args.listen.clone(),
             connect: args.connect.clone(),
@@ -418,10 +430,12 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
     };
     let run_dir = match (&args.run_dir, args.no_run_dir, graph.clock) {
         (Some(d), _, _) => Some(d.clone()),
-        (None, false, crate::ClockMode::Lockstep) => Some(default_run_dir(&graph.name, args.machine.as_deref())),
+        (None, false, palmflow_runtime::ClockMode::Lockstep) => {
+            Some(default_run_dir(&graph.name, args.machine.as_deref()))
+        }
         _ => None,
     };
-    let opts = crate::launch::LaunchOptions {
+    let opts = palmflow_runtime::launch::LaunchOptions {
         machine: args.machine.clone(),
         duration_ns: args.duration,
         session,
@@ -431,7 +445,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
         stop: Some(stop_on_signal()),
         ready_timeout: None,
     };
-    let result = crate::launch::launch(graph, reg, &opts);
+    let result = palmflow_runtime::launch::launch(graph, reg, &opts);
     if let Some(d) = &run_dir {
         eprintln!("palmflow: run folder {}", d.display());
     }
