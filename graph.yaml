@@ -31,7 +31,16 @@ operators:
   state:
     kind: state_estimation
     loop: control
-    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose }
+    # The constant-velocity tray filter (the default), not the contact-aware one (slides /
+    # rests / sticks to the palm, fused with the EE's 1 kHz motion; estimate error p50 1.0 mm,
+    # p99 20 mm here against 3.4 / 31.6 mm): with an accurate tray state the first drag truly stops ~5.6 cm
+    # short of T1 and every run needs the palm gate's retry (contact-aware 14/20, perfect state
+    # 20/20, all retried, median 8.9 s); this filter's overshoot declares T1 early and the lift
+    # still succeeds (19/20, 1 retry). See README, "The tray estimate".
+    # `tray_source: ground_truth` (e.g. --set state.tray_source=ground_truth) feeds the true
+    # tray state from `truth` instead: an oracle for experiments, never on hardware.
+    params: { tray_filter: { model: constant_velocity } }
+    inputs: { joint_state: franka/joint_state, tray_pose: pose/tray_pose, truth: sim/ground_truth }
   task:
     kind: task
     loop: control

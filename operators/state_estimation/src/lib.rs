@@ -2,16 +2,18 @@
 //!
 //! `x` in the layout of [`palmflow_messages::lcs`] (paper appendix X-A, world frame). The EE part comes from forward kinematics of the measured joint state (the
 //! `ee_disk` origin and its linear velocity); the tray part from [`TrayFilter`], which turns
-//! delayed 10 Hz pose measurements into a pose and a velocity at the present. (The paper's authors
-//! fed C3 a tray velocity of zero; this estimates it.)
+//! delayed 30 Hz pose measurements and the EE's 1 kHz motion into a pose and a velocity at the
+//! present, knowing that the tray slides, rests, or sticks to the palm. (The paper's authors fed
+//! C3 a tray velocity of zero; this estimates it.)
 
 mod ee;
+mod motion_models;
 #[cfg(feature = "operator")]
 pub mod operator;
 mod tray_filter;
 
 pub use ee::{EeKinematics, EeState};
-pub use tray_filter::{FilterParamError, MeasurementStatus, TrayEstimate, TrayFilter, TrayFilterParams};
+pub use tray_filter::{FilterParamError, MeasurementStatus, TrayEstimate, TrayFilter, TrayFilterParams, TrayModel};
 
 use palmflow_messages::{LcsParts, lcs};
 

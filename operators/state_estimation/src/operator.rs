@@ -1,8 +1,9 @@
 //! The `state_estimation` operator (control loop): joint state and tray poses in, LCS state out.
 
-use crate::{EeKinematics, TrayFilter, TrayFilterParams, lcs_state};
+use crate::{EeKinematics, TrayEstimate, TrayFilter, TrayFilterParams, lcs_state};
+use nalgebra::{UnitQuaternion, Vector3};
 use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
-use palmflow_messages::{JointState, LcsState, TrayPose};
+use palmflow_messages::{JointState, LcsState, SimGroundTruth, TrayPose};
 use palmflow_model::Model;
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +17,18 @@ pub struct StateEstimationParams {
     pub ee_frame: String,
     /// Tray filter settings.
     pub tray_filter: TrayFilterParams,
+    /// Where the tray part of the state comes from: `filter` (default: the tray filter on the
+    /// poses) or `ground_truth` (the simulator's true tray state on the `truth` input, with no
+    /// delay: an oracle for experiments that ask what a perfect estimate would change).
+    pub tray_source: TraySource,
+}
+
+/// Source of the tray's state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TraySource {
+    Filter,
+    GroundTruth,
 }
 
 impl Default for StateEstimationParams {
@@ -24,6 +37,7 @@ impl Default for StateEstimationParams {
             urdf: "models/panda_with_disk.urdf".into(),
             ee_frame: "ee_disk".into(),
             tray_filter: TrayFilterParams::default(),
+            tray_source: TraySource::Filter,
         }
     }
 }
@@ -41,8 +55,10 @@ impl Params for StateEstimationParams {
 pub struct StateEstimationOp {
     ee: EeKinematics,
     filter: TrayFilter,
+    source: TraySource,
     joint_state: Input<JointState>,
     tray_pose: Input<TrayPose>,
+    truth: Input<SimGroundTruth>,
     out: Output<LcsState>,
 }
 
@@ -52,6 +68,7 @@ palmflow_api::ports! {
         inputs {
             joint_state: JointState,
             tray_pose: TrayPose,
+            truth: SimGroundTruth => optional,
         }
         outputs {
             lcs_state: LcsState,
@@ -70,21 +87,50 @@ impl Operator for StateEstimationOp {
         })?;
         let ee = EeKinematics::new(model, &p.ee_frame).map_err(|e| setup_err(format!("params.ee_frame: {e}")))?;
         let filter = TrayFilter::new(p.tray_filter).map_err(|e| setup_err(e.to_string()))?;
-        Ok(Self { ee, filter, joint_state: ports.joint_state, tray_pose: ports.tray_pose, out: ports.lcs_state })
+        if p.tray_source == TraySource::GroundTruth && !setup.is_wired(&ports.truth) {
+            return Err(setup_err(
+                "params.tray_source is ground_truth but the `truth` input is not wired; wire it to the simulator's ground_truth (e.g. `truth: sim/ground_truth`)".into(),
+            ));
+        }
+        Ok(Self {
+            ee,
+            filter,
+            source: p.tray_source,
+            joint_state: ports.joint_state,
+            tray_pose: ports.tray_pose,
+            truth: ports.truth,
+            out: ports.lcs_state,
+        })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now_ns = io.now_ns();
+        let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
+        let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
+        let ee = self.ee.compute(&q, &v).map_err(|e| io.error(e.to_string()))?;
+        // The EE's motion first: a pose of this tick is fused with the EE where it was when the
+        // pose was captured.
+        self.filter.ee(io.secs(stamp), ee.p, ee.v);
         if let Some(pose) = io.read_fresh(&self.tray_pose)
             && pose.valid
         {
             // Rejections are counted inside the filter; the estimate keeps predicting.
             self.filter.measure(io.secs(pose.stamp_ns), pose.p.into(), pose.q_wxyz);
         }
-        let Some(js) = io.read(&self.joint_state) else { return Ok(()) };
-        let (q, v, stamp) = (js.q, js.v, js.stamp_ns);
-        let Some(tray) = self.filter.estimate(io.secs(now_ns)) else { return Ok(()) };
-        let ee = self.ee.compute(&q, &v).map_err(|e| io.error(e.to_string()))?;
+        let tray = match self.source {
+            TraySource::Filter => self.filter.estimate(io.secs(now_ns)),
+            TraySource::GroundTruth => io.read(&self.truth).map(|g| {
+                let q = g.q_tray_wxyz;
+                TrayEstimate {
+                    p: g.p_tray.into(),
+                    q: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
+                    v: Vector3::from(g.v_tray),
+                    w: Vector3::from(g.w_tray),
+                    age_s: 0.0,
+                }
+            }),
+        };
+        let Some(tray) = tray else { return Ok(()) };
         let x = lcs_state(&ee.p, &ee.v, &tray);
         if !x.iter().all(|v| v.is_finite()) {
             return Ok(()); // never feed C3 a NaN; the last good state stays published

@@ -1,12 +1,18 @@
-//! Tray pose and velocity at 1 kHz from delayed, low-rate pose measurements.
+//! Tray pose and velocity at 1 kHz from delayed, low-rate pose measurements and the EE's motion.
 //!
-//! A constant-velocity Kalman filter, run per axis (the axes share one noise model, so they share
-//! one 2 x 2 covariance): position `[p, v]`, and orientation as an error state `[theta, w]` about a
-//! nominal quaternion (world-frame rotation vector and angular velocity). The filter state lives at
-//! the capture time of the newest accepted measurement; a measurement taken at `t_m` (in the past,
-//! because cameras and motion capture have latency) is fused by predicting the state to `t_m`,
-//! never to "now". The estimate at the present is a prediction from that state, recomputed each
-//! tick; for a linear constant-velocity model this handles the delay exactly.
+//! Position `[p, v]`: with `model: contact_aware`, an interacting multiple model filter over
+//! three motions — sliding or flying (constant velocity), resting, and sticking to the palm
+//! (moving with the EE, known at 1 kHz from the encoders: [`TrayFilter::ee`]) — see
+//! `motion_models.rs`; with `model: constant_velocity` (the default) the constant-velocity
+//! Kalman filter alone. Orientation: a constant-velocity filter as an error state `[theta, w]` about a nominal
+//! quaternion (world-frame rotation vector and angular velocity); its angular velocity is
+//! weighted by the probability that the tray slides (a resting or sticking tray does not spin:
+//! the palm is held flat). The filter state lives at the capture time of the newest accepted
+//! measurement; a measurement taken at `t_m` (in the past, because cameras and motion capture
+//! have latency) is fused by predicting the state to `t_m` (the sticking model with the EE's
+//! motion up to `t_m`, from its history), never to "now". The estimate at the present is a
+//! prediction from that state, recomputed each tick: a sticking tray follows the palm at 1 kHz,
+//! a resting one stays put instead of coasting on a phantom velocity.
 //!
 //! Bad measurements are flagged, not fused: non-finite values, captures older than the state, and
 //! jumps farther than `max_jump_m` / `max_jump_rad` from the prediction. After `reset_after`
@@ -14,6 +20,19 @@
 
 use nalgebra::{Matrix2, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
+
+use crate::motion_models::{EeHistory, EeSample, ModelNoise, Motion, MotionFilter};
+
+/// Which motions the position filter considers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrayModel {
+    /// Sliding (constant velocity), resting, or sticking to the palm, mixed.
+    ContactAware,
+    /// Constant velocity only (the default: the tuned stack's first drag depends on it, see
+    /// the README's experiments).
+    ConstantVelocity,
+}
 
 /// Filter parameters (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -35,6 +54,16 @@ pub struct TrayFilterParams {
     pub reset_after: u32,
     /// Predictions reach at most this far past the newest measurement, s. Default 0.5.
     pub max_extrapolation_s: f64,
+    /// Motion models of the position. Default `constant_velocity`.
+    pub model: TrayModel,
+    /// Random-walk density of a resting tray's position, m^2/s. Default 1e-6.
+    pub rest_psd: f64,
+    /// Random-walk density of a sticking tray's offset from the EE, m^2/s. Default 1e-4.
+    pub stick_psd: f64,
+    /// Velocity spread of a resting or sticking tray beyond its model, m/s. Default 0.02.
+    pub held_velocity_std_mps: f64,
+    /// Probability per pose of switching motion model. Default 0.05.
+    pub switch_probability: f64,
 }
 
 impl Default for TrayFilterParams {
@@ -48,13 +77,18 @@ impl Default for TrayFilterParams {
             max_jump_rad: 0.5,
             reset_after: 3,
             max_extrapolation_s: 0.5,
+            model: TrayModel::ConstantVelocity,
+            rest_psd: 1e-6,
+            stick_psd: 1e-4,
+            held_velocity_std_mps: 0.02,
+            switch_probability: 0.05,
         }
     }
 }
 
 /// A parameter the filter cannot use.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("tray filter parameter `{field}` = {value}: must be a positive finite number")]
+#[error("tray filter parameter `{field}` = {value}: must be a positive finite number (switch_probability: in (0, 1))")]
 pub struct FilterParamError {
     pub field: &'static str,
     pub value: f64,
@@ -70,10 +104,16 @@ impl TrayFilterParams {
             ("max_jump_m", self.max_jump_m),
             ("max_jump_rad", self.max_jump_rad),
             ("max_extrapolation_s", self.max_extrapolation_s),
+            ("rest_psd", self.rest_psd),
+            ("stick_psd", self.stick_psd),
+            ("held_velocity_std_mps", self.held_velocity_std_mps),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(FilterParamError { field, value });
             }
+        }
+        if !(self.switch_probability > 0.0 && self.switch_probability < 1.0) {
+            return Err(FilterParamError { field: "switch_probability", value: self.switch_probability });
         }
         if self.reset_after == 0 {
             return Err(FilterParamError { field: "reset_after", value: 0.0 });
@@ -116,22 +156,24 @@ pub struct TrayEstimate {
 pub struct TrayFilter {
     params: TrayFilterParams,
     state: Option<FilterState>,
+    /// The EE's last second of motion (1 kHz), for the sticking model.
+    ee: EeHistory,
     consecutive_jumps: u32,
     rejected: u64,
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct FilterState {
-    t_s: f64,
-    p: Vector3<f64>,
-    v: Vector3<f64>,
+    /// Position and velocity.
+    pos: MotionFilter,
     q: UnitQuaternion<f64>,
     w: Vector3<f64>,
-    /// Shared per-axis covariance of `[p, v]`.
-    cov_p: Matrix2<f64>,
     /// Shared per-axis covariance of `[theta, w]`.
     cov_r: Matrix2<f64>,
 }
+
+const CONTACT_AWARE: &[Motion] = &[Motion::Slides, Motion::Rests, Motion::Sticks];
+const CONSTANT_VELOCITY: &[Motion] = &[Motion::Slides];
 
 fn transition(dt: f64) -> Matrix2<f64> {
     Matrix2::new(1.0, dt, 0.0, 1.0)
@@ -141,17 +183,20 @@ fn process_noise(dt: f64, psd: f64) -> Matrix2<f64> {
     psd * Matrix2::new(dt * dt * dt / 3.0, dt * dt / 2.0, dt * dt / 2.0, dt)
 }
 
-impl FilterState {
-    fn predicted(&self, dt: f64, params: &TrayFilterParams) -> FilterState {
-        let f = transition(dt);
-        FilterState {
-            t_s: self.t_s + dt,
-            p: self.p + self.v * dt,
-            v: self.v,
-            q: UnitQuaternion::from_scaled_axis(self.w * dt) * self.q,
-            w: self.w,
-            cov_p: f * self.cov_p * f.transpose() + process_noise(dt, params.accel_psd),
-            cov_r: f * self.cov_r * f.transpose() + process_noise(dt, params.ang_accel_psd),
+impl TrayFilterParams {
+    fn noise(&self) -> ModelNoise {
+        ModelNoise {
+            accel_psd: self.accel_psd,
+            rest_psd: self.rest_psd,
+            stick_psd: self.stick_psd,
+            held_velocity_std: self.held_velocity_std_mps,
+            switch_probability: self.switch_probability,
+        }
+    }
+    fn models(&self) -> &'static [Motion] {
+        match self.model {
+            TrayModel::ContactAware => CONTACT_AWARE,
+            TrayModel::ConstantVelocity => CONSTANT_VELOCITY,
         }
     }
 }
@@ -172,7 +217,21 @@ fn updated_cov(cov: &Matrix2<f64>, k: &Vector2<f64>, r: f64) -> Matrix2<f64> {
 impl TrayFilter {
     pub fn new(params: TrayFilterParams) -> Result<Self, FilterParamError> {
         params.validate()?;
-        Ok(Self { params, state: None, consecutive_jumps: 0, rejected: 0 })
+        Ok(Self { params, state: None, ee: EeHistory::new(1024), consecutive_jumps: 0, rejected: 0 })
+    }
+
+    /// The EE's position and velocity at `t_s` (world frame; each control tick, before the
+    /// poses of that tick are fused).
+    pub fn ee(&mut self, t_s: f64, p: [f64; 3], v: [f64; 3]) {
+        if t_s.is_finite() && p.iter().chain(&v).all(|x| x.is_finite()) {
+            self.ee.push(EeSample { t_s, p: p.into(), v: v.into() });
+        }
+    }
+
+    /// Probability that the tray sticks to the palm, rests, or slides, after the newest pose.
+    pub fn motion_probabilities(&self) -> Option<[f64; 3]> {
+        let s = self.state.as_ref()?;
+        Some([Motion::Sticks, Motion::Rests, Motion::Slides].map(|m| s.pos.probability(m)))
     }
 
     /// Measurements rejected so far (all reasons).
@@ -199,26 +258,28 @@ impl TrayFilter {
         let q_meas = UnitQuaternion::from_quaternion(qn);
         let pr = &self.params;
         let (r_p, r_r) = (pr.pos_meas_std_m.powi(2), pr.rot_meas_std_rad.powi(2));
+        let noise = pr.noise();
+        let ee = self.ee.at(t_meas_s);
         let fresh = |t_s| FilterState {
-            t_s,
-            p,
-            v: Vector3::zeros(),
+            pos: MotionFilter::new(pr.models(), t_s, p, r_p, ee),
             q: q_meas,
             w: Vector3::zeros(),
-            cov_p: Matrix2::new(r_p, 0.0, 0.0, 1.0),
             cov_r: Matrix2::new(r_r, 0.0, 0.0, 4.0),
         };
-        let Some(state) = self.state else {
+        let Some(state) = self.state.as_mut() else {
             self.state = Some(fresh(t_meas_s));
             return MeasurementStatus::Initialised;
         };
-        if t_meas_s <= state.t_s {
+        if t_meas_s <= state.pos.t_s() {
             self.rejected += 1;
             return MeasurementStatus::RejectedStale;
         }
-        let pred = state.predicted(t_meas_s - state.t_s, pr);
-        let dp = p - pred.p;
-        let dtheta = (q_meas * pred.q.inverse()).scaled_axis();
+        let dt = t_meas_s - state.pos.t_s();
+        let dp = p - state.pos.predicted_position(t_meas_s, ee, &noise);
+        let f = transition(dt);
+        let q_pred = UnitQuaternion::from_scaled_axis(state.w * dt) * state.q;
+        let cov_r = f * state.cov_r * f.transpose() + process_noise(dt, pr.ang_accel_psd);
+        let dtheta = (q_meas * q_pred.inverse()).scaled_axis();
         if dp.norm() > pr.max_jump_m || dtheta.norm() > pr.max_jump_rad {
             self.consecutive_jumps += 1;
             if self.consecutive_jumps >= pr.reset_after {
@@ -230,32 +291,24 @@ impl TrayFilter {
             return MeasurementStatus::RejectedJump;
         }
         self.consecutive_jumps = 0;
-        let kp = gain(&pred.cov_p, r_p);
-        let kr = gain(&pred.cov_r, r_r);
-        self.state = Some(FilterState {
-            t_s: t_meas_s,
-            p: pred.p + dp * kp[0],
-            v: pred.v + dp * kp[1],
-            q: UnitQuaternion::from_scaled_axis(dtheta * kr[0]) * pred.q,
-            w: pred.w + dtheta * kr[1],
-            cov_p: updated_cov(&pred.cov_p, &kp, r_p),
-            cov_r: updated_cov(&pred.cov_r, &kr, r_r),
-        });
+        state.pos.fuse(t_meas_s, p, r_p, ee, &noise);
+        let kr = gain(&cov_r, r_r);
+        state.q = UnitQuaternion::from_scaled_axis(dtheta * kr[0]) * q_pred;
+        state.w += dtheta * kr[1];
+        state.cov_r = updated_cov(&cov_r, &kr, r_r);
         MeasurementStatus::Fused
     }
 
     /// The estimate at `t_now_s` (predicted from the newest fused measurement; `None` before the first).
     pub fn estimate(&self, t_now_s: f64) -> Option<TrayEstimate> {
-        let s = self.state?;
-        let age_s = (t_now_s - s.t_s).max(0.0);
+        let s = self.state.as_ref()?;
+        let age_s = (t_now_s - s.pos.t_s()).max(0.0);
         let dt = age_s.min(self.params.max_extrapolation_s);
-        Some(TrayEstimate {
-            p: s.p + s.v * dt,
-            q: UnitQuaternion::from_scaled_axis(s.w * dt) * s.q,
-            v: s.v,
-            w: s.w,
-            age_s,
-        })
+        let ee = self.ee.at(t_now_s);
+        let (p, v) = s.pos.estimate(s.pos.t_s() + age_s, ee, self.params.max_extrapolation_s, &self.params.noise());
+        // A resting or sticking tray does not spin (the palm is held flat).
+        let w = s.w * s.pos.probability(Motion::Slides);
+        Some(TrayEstimate { p, q: UnitQuaternion::from_scaled_axis(w * dt) * s.q, v, w, age_s })
     }
 }
 
@@ -349,5 +402,94 @@ mod tests {
         let (rms_v, rms_p, rms_meas) = ((sum_v2 / count).sqrt(), (sum_p2 / count).sqrt(), (sum_meas2 / count).sqrt());
         assert!(rms_v < 0.08, "velocity RMS error {rms_v} m/s");
         assert!(rms_p <= rms_meas, "filtered position RMS {rms_p} vs raw {rms_meas}");
+    }
+
+    /// Poses of `truth` captured every 1/30 s, each `latency` old when fused; the EE sampled at
+    /// 1 kHz from `ee`. Returns the largest position and velocity errors at the present over
+    /// `[from_s, to_s]`, and the filter.
+    fn run(
+        model: TrayModel,
+        truth: impl Fn(f64) -> (Vector3<f64>, Vector3<f64>),
+        ee: impl Fn(f64) -> (Vector3<f64>, Vector3<f64>),
+        from_s: f64,
+        to_s: f64,
+    ) -> (f64, f64, TrayFilter) {
+        let mut f = TrayFilter::new(TrayFilterParams { model, ..Default::default() }).unwrap();
+        let (latency, frame) = (0.05, 1.0 / 30.0);
+        let mut next_capture = 0.0;
+        let (mut e_p, mut e_v) = (0.0f64, 0.0f64);
+        for k in 0..=(to_s * 1000.0) as usize {
+            let t = k as f64 * 1e-3;
+            let (pe, ve) = ee(t);
+            f.ee(t, pe.into(), ve.into());
+            if t + 1e-9 >= next_capture + latency {
+                f.measure(next_capture, truth(next_capture).0, [1.0, 0.0, 0.0, 0.0]);
+                next_capture += frame;
+            }
+            if t >= from_s
+                && let Some(est) = f.estimate(t)
+            {
+                let (p, v) = truth(t);
+                e_p = e_p.max((est.p - p).norm());
+                e_v = e_v.max((est.v - v).norm());
+            }
+        }
+        (e_p, e_v, f)
+    }
+
+    #[test]
+    fn a_tray_on_the_palm_is_tracked_with_the_ee_not_with_the_camera_delay() {
+        assert_eq!(TrayFilterParams::default().model, TrayModel::ConstantVelocity);
+        // The palm swings the tray along x (0.5 m/s peak) and lifts it: the tray sits 15 mm
+        // above the EE. The camera sees it 50 ms late at 30 Hz.
+        let ee = |t: f64| {
+            let w = 5.0;
+            (
+                Vector3::new(0.5 + 0.1 * (w * t).sin(), 0.0, 0.47 + 0.02 * t),
+                Vector3::new(0.1 * w * (w * t).cos(), 0.0, 0.02),
+            )
+        };
+        let truth = |t: f64| {
+            let (p, v) = ee(t);
+            (p + Vector3::new(0.0, 0.0, 0.015), v)
+        };
+        let (cp, cv, f) = run(TrayModel::ContactAware, truth, ee, 1.0, 3.0);
+        let (kp, kv, _) = run(TrayModel::ConstantVelocity, truth, ee, 1.0, 3.0);
+        println!("contact-aware {cp} m, {cv} m/s; constant velocity {kp} m, {kv} m/s");
+        assert!(cp < 3e-3 && cv < 0.05, "contact-aware: {cp} m, {cv} m/s");
+        assert!(kp > 5.0 * cp && kv > 5.0 * cv, "constant velocity lags: {kp} m, {kv} m/s");
+        let [stick, _, _] = f.motion_probabilities().unwrap();
+        assert!(stick > 0.9, "P(sticks) = {stick}");
+    }
+
+    #[test]
+    fn a_tray_that_stops_does_not_coast_on_a_phantom_velocity() {
+        // Slides at 0.3 m/s, stops dead at t = 1 s and rests; the EE stays away.
+        let truth = |t: f64| {
+            let x = 0.7 - 0.3 * t.min(1.0);
+            (Vector3::new(x, 0.0, 0.485), Vector3::new(if t < 1.0 { -0.3 } else { 0.0 }, 0.0, 0.0))
+        };
+        let ee = |_t: f64| (Vector3::new(0.3, 0.0, 0.4), Vector3::zeros());
+        // From 0.1 s after the stop (the camera has seen it: one frame and the latency).
+        let (cp, cv, f) = run(TrayModel::ContactAware, truth, ee, 1.1, 2.0);
+        let (kp, kv, _) = run(TrayModel::ConstantVelocity, truth, ee, 1.1, 2.0);
+        println!("contact-aware {cp} m, {cv} m/s; constant velocity {kp} m, {kv} m/s");
+        assert!(cp < 3e-3 && cv < 0.05, "contact-aware: {cp} m, {cv} m/s");
+        assert!(kp > 2.0 * cp && kv > 2.0 * cv, "constant velocity overshoots: {kp} m, {kv} m/s");
+        let [_, rest, _] = f.motion_probabilities().unwrap();
+        assert!(rest > 0.9, "P(rests) = {rest}");
+        // While it slides, the sliding model carries it.
+        let (sp, _, f) = run(TrayModel::ContactAware, truth, ee, 0.5, 0.95);
+        assert!(sp < 5e-3, "sliding: {sp} m");
+        let [_, _, slide] = f.motion_probabilities().unwrap();
+        assert!(slide > 0.9, "P(slides) = {slide}");
+    }
+
+    #[test]
+    fn switching_probability_outside_0_1_is_refused() {
+        for bad in [0.0, 1.0, f64::NAN] {
+            let p = TrayFilterParams { switch_probability: bad, ..Default::default() };
+            assert_eq!(TrayFilter::new(p).unwrap_err().field, "switch_probability");
+        }
     }
 }
