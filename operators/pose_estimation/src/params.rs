@@ -8,8 +8,8 @@ use crate::pnp::Intrinsics;
 
 /// The camera as the estimator knows it: image size, intrinsics and pose in world.
 ///
-/// The field names and defaults are those of the simulator's `camera::CameraParams`, so one
-/// YAML block can configure both.
+/// The field names are those of the simulator's `camera::CameraParams`, and the defaults of
+/// both come from `models/camera.yaml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraModel {
@@ -31,17 +31,53 @@ pub struct CameraModel {
     pub look_at_m: [f64; 3],
 }
 
+/// `models/camera.yaml`, the one place for the camera and the tags (the simulator renders
+/// with the same file).
+const RIG_FILE: &str = include_str!("../../../models/camera.yaml");
+
+/// What `models/camera.yaml` holds (its own types: [`CameraModel`]'s serde defaults come from
+/// this file, so parsing the file into it would recurse).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    camera: RigCamera,
+    tags: Vec<TagOnTray>,
+    z_plate_top_m: f64,
+}
+
+/// The camera of `models/camera.yaml`, every field required.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigCamera {
+    width_px: u32,
+    height_px: u32,
+    fx_px: f64,
+    fy_px: f64,
+    cx_px: f64,
+    cy_px: f64,
+    position_m: [f64; 3],
+    look_at_m: [f64; 3],
+}
+
+/// `models/camera.yaml`, parsed once (a malformed file fails every test of this crate).
+fn rig() -> &'static RigFile {
+    static RIG: std::sync::OnceLock<RigFile> = std::sync::OnceLock::new();
+    RIG.get_or_init(|| serde_saphyr::from_str(RIG_FILE).unwrap_or_else(|e| panic!("models/camera.yaml: {e}")))
+}
+
 impl Default for CameraModel {
+    /// The camera of `models/camera.yaml`.
     fn default() -> Self {
+        let c = &rig().camera;
         Self {
-            width_px: 640,
-            height_px: 480,
-            fx_px: 600.0,
-            fy_px: 600.0,
-            cx_px: 319.5,
-            cy_px: 239.5,
-            position_m: [1.30, 0.0, 1.20],
-            look_at_m: [0.58, 0.0, 0.50],
+            width_px: c.width_px,
+            height_px: c.height_px,
+            fx_px: c.fx_px,
+            fy_px: c.fy_px,
+            cx_px: c.cx_px,
+            cy_px: c.cy_px,
+            position_m: c.position_m,
+            look_at_m: c.look_at_m,
         }
     }
 }
@@ -89,27 +125,22 @@ impl TagOnTray {
     }
 }
 
-/// The default layout (as the simulator's): ids 0..8, 0.06 m, radius 0.16 m, every 45 degrees,
-/// yaw equal to the polar angle.
+/// The tags of `models/camera.yaml` (ids 0..8, 0.06 m, radius 0.16 m, every 45 degrees).
 pub fn default_tags() -> Vec<TagOnTray> {
-    (0..8)
-        .map(|k| {
-            let angle = k as f64 * std::f64::consts::FRAC_PI_4;
-            TagOnTray { id: k, center_m: [0.16 * angle.cos(), 0.16 * angle.sin()], yaw_rad: angle, size_m: 0.06 }
-        })
-        .collect()
+    rig().tags.clone()
 }
 
 /// Everything the estimator needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PoseEstimatorParams {
-    /// The camera. Default [`CameraModel::default`].
+    /// The camera. Default: `models/camera.yaml`'s.
     pub camera: CameraModel,
     /// Tags on the tray. Default [`default_tags`].
     pub tags: Vec<TagOnTray>,
-    /// Height of the plate top (where the tags are) in the tray frame, m. Default -0.007
-    /// (tray origin at the middle of its 0.022 m height, plate 0.004 m thick).
+    /// Height of the plate top (where the tags are) in the tray frame, m. Default
+    /// `models/camera.yaml`'s (-0.007: tray origin at the middle of its 0.022 m height, plate
+    /// 0.004 m thick).
     pub z_plate_top_m: f64,
     /// Quad-search decimation of the detector (1 = full resolution). Default 1 (2 misses the
     /// far, foreshortened tags of the default view).
@@ -138,7 +169,7 @@ impl Default for PoseEstimatorParams {
         Self {
             camera: CameraModel::default(),
             tags: default_tags(),
-            z_plate_top_m: -0.5 * 0.022 + 0.004,
+            z_plate_top_m: rig().z_plate_top_m,
             decimation: 1,
             outlier_tag_rms_px: 3.0,
             max_reprojection_rms_px: 2.0,

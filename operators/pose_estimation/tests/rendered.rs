@@ -36,6 +36,14 @@ fn estimator_params(cam: &CameraParams, scene: &SceneParams) -> PoseEstimatorPar
     }
 }
 
+#[test]
+fn the_renderer_and_the_estimator_share_one_camera_and_tag_layout() {
+    // Both defaults come from models/camera.yaml; its plate top is the rendered tray's.
+    assert_eq!(estimator_params(&CameraParams::default(), &SceneParams::default()), PoseEstimatorParams::default());
+    assert_eq!(camera::rig_z_plate_top(), SceneParams::default().z_plate_top());
+    assert_eq!(PoseEstimatorParams::default().tags.len(), 8);
+}
+
 fn tray_pose(p: [f64; 3], rpy_deg: [f64; 3]) -> Isometry3<f64> {
     let [r, pi, y] = rpy_deg.map(f64::to_radians);
     Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_euler_angles(r, pi, y))

@@ -3,21 +3,21 @@
 //! unit threads.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use palmflow_messages::LoopDiagnostics;
 use zenoh::{Session, Wait};
 
+mod build;
 mod wiring;
 
 pub use crate::UnitSummary;
 use crate::edge::{Edge, Erased, Signal};
-use crate::exec::{LoopTiming, Member, OutPort, Promises, RunCtx, Trigger, TriggerSrc, Unit};
+use crate::exec::{Promises, RunCtx, Unit};
 use crate::graph::{ClockMode, Graph};
-use crate::operator::{InSlot, InputMode, OperatorError, SampleMeta, Setup};
+use crate::operator::OperatorError;
 use crate::record::{Recorder, RecordingSummary};
 use crate::registry::Registry;
 use crate::transport::{self, LoopSender, SessionConfig, StreamStats, TransportError};
@@ -215,207 +215,17 @@ pub fn prepare(mut graph: Graph, reg: &Registry, opts: &LaunchOptions) -> Result
     remote_machines.sort();
     remote_machines.dedup();
 
-    // 1. build operators
     let signals: Vec<Arc<Signal>> = (0..n_units).map(|_| Arc::new(Signal::default())).collect();
-    let mut units: Vec<Unit> = Vec::new();
-    let mut unit_index: BTreeMap<usize, usize> = BTreeMap::new(); // global unit -> local index
-    let mut member_at: BTreeMap<usize, (usize, usize)> = BTreeMap::new(); // op -> (local unit, member)
-    let mut setups: BTreeMap<usize, Setup> = BTreeMap::new();
-    for (gu, plan) in plans.iter().enumerate() {
-        if !is_local_unit[gu] {
-            continue;
-        }
-        let mut members = Vec::new();
-        for &oi in &plan.members {
-            let op = &mut graph.operators[oi];
-            let kind = reg.kind(&op.kind).expect("validated kind");
-            let wired: Vec<bool> = kind.inputs.iter().map(|d| op.inputs.iter().any(|e| e.port == d.name)).collect();
-            let mut setup = Setup::new(&op.name, &graph.name, wired);
-            setup.realtime = !lockstep;
-            setup.base_dir = graph.file.parent().map(Path::to_path_buf).unwrap_or_default();
-            let params = op
-                .params
-                .take()
-                .ok_or_else(|| LaunchError::Plan(format!("operator `{}` has no parameters", op.name)))?;
-            let built = (kind.build)(params, &mut setup)?;
-            if kind.clock_source && setup.clock_step_ns.is_none() {
-                return Err(LaunchError::Plan(format!(
-                    "operator `{}` (kind `{}`) is a clock source but did not call Setup::clock_source",
-                    op.name, kind.name
-                )));
-            }
-            member_at.insert(oi, (units.len(), members.len()));
-            members.push(Member::new(&op.name, built, kind.inputs, kind.outputs, &graph.name));
-            setups.insert(oi, setup);
-        }
-        unit_index.insert(gu, units.len());
-        units.push(Unit {
-            id: gu,
-            name: plan.name.clone(),
-            members,
-            trigger: Trigger::Inputs(Vec::new()),
-            latency_ns: 0,
-            deps: Vec::new(),
-            trigger_units: Vec::new(),
-            signal: signals[gu].clone(),
-            timing: None,
-            rt_priority: None,
-            rt_applied: None,
-        });
-    }
-
-    // 2. edges
-    let cap = |mode: InputMode| match (lockstep, mode) {
-        (true, _) => usize::MAX,
-        (false, InputMode::Queued) => 1 << 16,
-        (false, _) => 4,
-    };
-    let mut remote_inputs: BTreeMap<String, RemoteInput> = BTreeMap::new();
-    let mut connect = |graph: &Graph,
-                       units: &mut Vec<Unit>,
-                       producer_op: usize,
-                       port: &str,
-                       edge: Arc<dyn Edge>,
-                       consumer_gu: usize,
-                       erased: Erased| {
-        let sig = signals[consumer_gu].clone();
-        if let Some(&(lu, m)) = member_at.get(&producer_op) {
-            let kind = reg.kind(&graph.operators[producer_op].kind).expect("validated");
-            let o = kind.outputs.iter().position(|p| p.name == port).expect("validated port");
-            units[lu].members[m].outs[o].local.push((edge, sig));
-        } else {
-            let key = format!("{}/{}/{}", graph.name, graph.operators[producer_op].name, port);
-            remote_inputs
-                .entry(key)
-                .or_insert_with(|| RemoteInput {
-                    producer: graph.operators[producer_op].name.clone(),
-                    erased,
-                    targets: Vec::new(),
-                })
-                .targets
-                .push((edge, sig));
-        }
-    };
-    for (&oi, &(lu, m)) in &member_at.clone() {
-        let op = &graph.operators[oi];
-        let kind = reg.kind(&op.kind).expect("validated");
-        let gu = unit_of[oi];
-        for e in op.inputs.clone() {
-            let decl = &kind.inputs[e.port_index];
-            let edge = (decl.erased.new_edge)(cap(e.mode));
-            units[lu].members[m].in_edges[e.port_index] = Some((edge.clone(), e.mode));
-            let p = graph.op_index(&e.from.operator).expect("validated");
-            if unit_of[p] != gu {
-                units[lu].deps.push((unit_of[p], e.mode == InputMode::Delayed));
-            }
-            connect(&graph, &mut units, p, &e.from.port, edge, gu, decl.erased);
-        }
-    }
-
-    // 3. triggers, latency, loop timing
-    let loops_rt = units.iter().filter_map(|u| plans[u.id].loop_idx).filter_map(|li| graph.loops[li].rt_priority).max();
-    for lu in 0..units.len() {
-        let gu = units[lu].id;
-        let plan = &plans[gu];
-        if let Some(li) = plan.loop_idx {
-            let lp = &graph.loops[li];
-            let p = graph.op_index(&lp.trigger.operator).expect("validated");
-            let kind = reg.kind(&graph.operators[p].kind).expect("validated");
-            let decl = kind.output(&lp.trigger.port).expect("validated");
-            let edge = (decl.erased.new_edge)(cap(InputMode::Latest));
-            connect(&graph, &mut units, p, &lp.trigger.port, edge.clone(), gu, decl.erased);
-            let slot =
-                InSlot { value: (decl.erased.new_value)(), meta: SampleMeta::default(), has: false, fresh: false };
-            units[lu].trigger = Trigger::Inputs(vec![TriggerSrc::Own(edge, slot)]);
-            units[lu].trigger_units = vec![unit_of[p]];
-            units[lu].deps.push((unit_of[p], false));
-            let mut port =
-                OutPort::new(format!("{}/{}/diagnostics", graph.name, lp.name), Erased::of::<LoopDiagnostics>());
-            // A realtime loop never waits on a consumer's queue (see OutPort::nonblocking).
-            port.nonblocking = !lockstep;
-            for m in units[lu].members.iter_mut() {
-                m.outs.iter_mut().for_each(|o| o.nonblocking = !lockstep);
-            }
-            units[lu].rt_priority = lp.rt_priority;
-            units[lu].timing = Some(LoopTiming {
-                deadline_ns: lp.deadline_ns.unwrap_or(0),
-                diag: LoopDiagnostics { deadline_ns: lp.deadline_ns.unwrap_or(0), ..Default::default() },
-                port,
-                last_publish: Instant::now(),
-                max_at_ns: 0,
-            });
-        } else {
-            let oi = plan.members[0];
-            let setup = &setups[&oi];
-            let op = &graph.operators[oi];
-            units[lu].latency_ns = if lockstep { setup.latency_ns } else { 0 };
-            if let Some(step) = setup.clock_step_ns {
-                units[lu].trigger = Trigger::Clock(step);
-                if !lockstep {
-                    units[lu].rt_priority = loops_rt;
-                }
-            } else if let Some(period) = setup.period_ns {
-                units[lu].trigger = Trigger::Period(period);
-                if lockstep {
-                    if let Some(cu) = clock_unit {
-                        units[lu].deps.push((cu, true));
-                    }
-                }
-            } else {
-                let wanted: Vec<usize> = match &setup.triggers {
-                    Some(t) => t.clone(),
-                    None => op
-                        .inputs
-                        .iter()
-                        .filter(|e| !matches!(e.mode, InputMode::Delayed | InputMode::Late))
-                        .map(|e| e.port_index)
-                        .collect(),
-                };
-                let srcs: Vec<usize> =
-                    wanted.into_iter().filter(|&i| units[lu].members[0].in_edges[i].is_some()).collect();
-                if srcs.is_empty() {
-                    return Err(LaunchError::Plan(format!(
-                        "operator `{}` has no wired trigger input and no period; call Setup::set_period in its kind, or wire an input",
-                        op.name
-                    )));
-                }
-                units[lu].trigger_units = srcs
-                    .iter()
-                    .filter_map(|&i| op.inputs.iter().find(|e| e.port_index == i))
-                    .map(|e| unit_of[graph.op_index(&e.from.operator).expect("validated")])
-                    .collect();
-                units[lu].trigger = Trigger::Inputs(srcs.into_iter().map(|i| TriggerSrc::Member(0, i)).collect());
-            }
-        }
-        // a dependency on a unit both ways keeps the stricter (non-delayed) form
-        let mut deps = std::mem::take(&mut units[lu].deps);
-        deps.sort();
-        deps.dedup_by(|b, a| a.0 == b.0);
-        units[lu].deps = deps.into_iter().filter(|(u, _)| *u != gu).collect();
-    }
-
-    // 4. promises
-    let mut promises = Promises::new(n_units);
-    for u in &units {
-        for &(d, _) in &u.deps {
-            promises.add_dependent(d, u.signal.clone());
-        }
-        for &d in &u.trigger_units {
-            promises.add_dependent(d, u.signal.clone());
-        }
-    }
-    let promises = Arc::new(promises);
-
-    // 5. recorder
-    let mut recorder = opts.record_path().map(|p| Recorder::new(p, lockstep));
-    if let Some(rec) = &mut recorder {
-        for (&oi, &(lu, m)) in &member_at {
-            let kind = reg.kind(&graph.operators[oi].kind).expect("validated");
-            for (o, out) in units[lu].members[m].outs.iter_mut().enumerate() {
-                out.record = Some(rec.add(&out.stream, kind.outputs[o].ty.name, out.erased));
-            }
-        }
-    }
+    let built = build::operators(&mut graph, reg, &plans, &is_local_unit, &signals, lockstep)?;
+    let (mut units, member_at, setups) = (built.units, built.member_at, built.setups);
+    let mut edges = build::Edges::new(reg, &signals, &member_at, lockstep);
+    edges.inputs(&graph, &mut units, &unit_of);
+    let sched =
+        build::Schedule { graph: &graph, reg, plans: &plans, unit_of: &unit_of, setups: &setups, clock_unit, lockstep };
+    sched.triggers(&mut units, &mut edges)?;
+    let remote_inputs = edges.remote_inputs;
+    let promises = build::promises(&units, n_units);
+    let recorder = build::recorder(opts, &graph, reg, &mut units, &member_at, lockstep);
 
     // 6. zenoh (wiring.rs)
     let stop = opts.stop.clone().unwrap_or_default();

@@ -38,7 +38,7 @@ pub mod tag36h11;
 pub use clock::{CapturedFrame, FrameClock};
 pub use render::{Camera, MonoImage, render_scene};
 pub use rig::{CameraRig, Frame};
-pub use scene::{BoxParams, CameraParams, SceneParams, TagPlacement, default_tag_layout};
+pub use scene::{BoxParams, CameraParams, SceneParams, TagPlacement, default_tag_layout, rig_z_plate_top};
 
 /// Bad camera or scene parameters, or a wrong output buffer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

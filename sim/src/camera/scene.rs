@@ -10,7 +10,8 @@ use super::tag36h11;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraParams {
-    /// Image width, pixels. Default 640.
+    /// Image width, pixels. Default (as every field through `look_at_m`): `models/camera.yaml`'s,
+    /// 640.
     pub width_px: u32,
     /// Image height, pixels. Default 480.
     pub height_px: u32,
@@ -40,17 +41,59 @@ pub struct CameraParams {
     pub aa_samples_per_axis: u32,
 }
 
+/// `models/camera.yaml`, the one place for the camera and the tags (the pose estimator inverts
+/// the same file).
+const RIG_FILE: &str = include_str!("../../../models/camera.yaml");
+
+/// The pinhole camera of `models/camera.yaml`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigCamera {
+    width_px: u32,
+    height_px: u32,
+    fx_px: f64,
+    fy_px: f64,
+    cx_px: f64,
+    cy_px: f64,
+    position_m: [f64; 3],
+    look_at_m: [f64; 3],
+}
+
+/// What `models/camera.yaml` holds.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    camera: RigCamera,
+    tags: Vec<TagPlacement>,
+    /// Checked against the rendered tray's plate top by the tests.
+    #[allow(dead_code)]
+    z_plate_top_m: f64,
+}
+
+/// `models/camera.yaml`, parsed once (a malformed file fails every camera test).
+fn rig() -> &'static RigFile {
+    static RIG: std::sync::OnceLock<RigFile> = std::sync::OnceLock::new();
+    RIG.get_or_init(|| serde_saphyr::from_str(RIG_FILE).unwrap_or_else(|e| panic!("models/camera.yaml: {e}")))
+}
+
+/// The plate top height of `models/camera.yaml` (what the estimator assumes), tray frame, m.
+pub fn rig_z_plate_top() -> f64 {
+    rig().z_plate_top_m
+}
+
 impl Default for CameraParams {
+    /// The camera of `models/camera.yaml`; 10 Hz, 30 ms latency, noise 2 gray levels.
     fn default() -> Self {
+        let c = &rig().camera;
         Self {
-            width_px: 640,
-            height_px: 480,
-            fx_px: 600.0,
-            fy_px: 600.0,
-            cx_px: 319.5,
-            cy_px: 239.5,
-            position_m: [1.30, 0.0, 1.20],
-            look_at_m: [0.58, 0.0, 0.50],
+            width_px: c.width_px,
+            height_px: c.height_px,
+            fx_px: c.fx_px,
+            fy_px: c.fy_px,
+            cx_px: c.cx_px,
+            cy_px: c.cy_px,
+            position_m: c.position_m,
+            look_at_m: c.look_at_m,
             rate_hz: 10.0,
             latency_s: 0.03,
             noise_std: 2.0,
@@ -173,15 +216,10 @@ impl TagPlacement {
     }
 }
 
-/// The default layout: tags 0..8 of size 0.06 m at radius 0.16 m, every 45 degrees, each turned
-/// to face outwards. Their quiet rings end 0.011 m inside the rim (tray radius 0.228 m).
+/// The tags of `models/camera.yaml`: ids 0..8 of size 0.06 m at radius 0.16 m, every 45
+/// degrees, each turned to face outwards.
 pub fn default_tag_layout() -> Vec<TagPlacement> {
-    (0..8)
-        .map(|k| {
-            let angle = k as f64 * std::f64::consts::FRAC_PI_4;
-            TagPlacement { id: k, center_m: [0.16 * angle.cos(), 0.16 * angle.sin()], yaw_rad: angle, size_m: 0.06 }
-        })
-        .collect()
+    rig().tags.clone()
 }
 
 /// An axis-aligned static box in world.
