@@ -34,7 +34,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use palmflow_model::{Model, Shape as UrdfShape};
+use palmflow_model::{FrameId, JointLimits, Model, Shape as UrdfShape};
 use serde::{Deserialize, Serialize};
 
 use crate::arm::solve_ik;
@@ -519,86 +519,14 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
     if s.substeps == 0 {
         return Err(SimError::invalid(file, "substeps", "an integer >= 1", 0, "use 1"));
     }
-    let mut solver = SolverParams::default();
-    if let Some(n) = s.solver.max_iterations {
-        solver.max_iterations = n.max(1);
-    }
-    if let Some(t) = s.solver.tolerance {
-        positive(file, "solver.tolerance", t, "use 1e-7")?;
-        solver.tolerance = t;
-    }
-    if let Some(e) = s.solver.erp {
-        if !(e > 0.0 && e <= 1.0) {
-            return Err(SimError::invalid(file, "solver.erp", "a number in (0, 1]", e, "use 0.2"));
-        }
-        solver.erp = e;
-    }
-    if let Some(m) = s.solver.margin {
-        positive(file, "solver.margin", m, "use 0.005")?;
-        solver.margin = m;
-    }
+    let solver = solver_params(s, file)?;
     let mu_ee = friction(file, "friction.tray_ee", Some(s.friction.tray_ee), "tray")?;
     let mu_robot = friction(file, "friction.robot_statics", Some(s.friction.robot_statics), "robot")?;
     let mut geoms = Vec::new();
     let mut pairs = Vec::new();
 
-    // Tray.
-    let t = &s.tray;
-    finite(file, "tray.position", &t.position)?;
-    finite(file, "tray.orientation_wxyz", &t.orientation_wxyz)?;
-    finite(file, "tray.velocity", &t.velocity)?;
-    finite(file, "tray.angular_velocity", &t.angular_velocity)?;
-    let qn =
-        Quaternion::new(t.orientation_wxyz[0], t.orientation_wxyz[1], t.orientation_wxyz[2], t.orientation_wxyz[3]);
-    if (qn.norm() - 1.0).abs() > 1e-3 {
-        return Err(SimError::invalid(
-            file,
-            "tray.orientation_wxyz",
-            "a unit quaternion [w, x, y, z] (norm 1 within 1e-3)",
-            format!("{:?} (norm {:.6})", t.orientation_wxyz, qn.norm()),
-            "normalise it",
-        ));
-    }
-    let (tray_model, tray_urdf) = load_urdf(file, "tray.urdf", base, &t.urdf)?;
-    let tray_link = tray_model.root_link().to_string();
-    let inertial = tray_model
-        .link_inertial(&tray_link)
-        .map_err(|e| SimError::Urdf {
-            file: file.into(),
-            field: "tray.urdf".into(),
-            urdf: tray_urdf.clone(),
-            message: e.to_string(),
-        })?
-        .ok_or_else(|| SimError::Urdf {
-            file: file.into(),
-            field: "tray.urdf".into(),
-            urdf: tray_urdf.clone(),
-            message: format!("link {tray_link} has no <inertial>; the tray's mass comes from it"),
-        })?;
-    positive(file, "tray.urdf <inertial> mass", inertial.mass, "fix the tray URDF")?;
-    let mut mass = MassProperties { mass: inertial.mass, p_b_com: inertial.com, inertia_com_b: inertial.inertia_com };
-    for (i, p) in t.payloads.iter().enumerate() {
-        let m = p.mass_properties().map_err(|e| e.into_error(file, &format!("tray.payloads[{i}] ({})", p.name)))?;
-        mass = mass.combine(&m);
-    }
-    if mass.inertia_com_b.symmetric_eigenvalues().min() <= 0.0 {
-        return Err(SimError::invalid(
-            file,
-            "tray.urdf <inertial>",
-            "a positive definite inertia",
-            format!("{:?}", mass.inertia_com_b),
-            "fix the tray URDF",
-        ));
-    }
-    let (tray_shape, x_tray_geom) = link_cylinder(file, "tray.urdf", &tray_model, &tray_urdf, &tray_link)?;
-    let x_w_tray = Isometry3::from_parts(Translation3::from(v3(&t.position)), UnitQuaternion::from_quaternion(qn));
-    let bodies = vec![BodyConfig {
-        name: "tray".into(),
-        mass,
-        x_w_b: x_w_tray,
-        v_w: v3(&t.velocity),
-        w_w: v3(&t.angular_velocity),
-    }];
+    let (tray, tray_shape, x_tray_geom) = tray_body(&s.tray, base, file)?;
+    let bodies = vec![tray];
     let tray_geom = geoms.len();
     geoms.push(Geom::new("tray", tray_shape, Owner::Body(0), x_tray_geom).with_kind(GeomKind::Tray));
 
@@ -660,49 +588,7 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
             SimError::invalid(file, "robot.ee_frame", "a link of the robot URDF", &r.ee_frame, e.to_string())
         })?;
         let lim = model.limits().clone();
-        let q0 = match (&r.initial.q, &r.initial.ee_position) {
-            (Some(q), None) => {
-                finite(file, "robot.initial.q", q)?;
-                for (i, qi) in q.iter().enumerate() {
-                    if *qi < lim.lower[i] || *qi > lim.upper[i] {
-                        return Err(SimError::invalid(
-                            file,
-                            format!("robot.initial.q[{i}]"),
-                            format!("a joint position within [{}, {}] rad", lim.lower[i], lim.upper[i]),
-                            qi,
-                            "move it inside the joint limits",
-                        ));
-                    }
-                }
-                *q
-            }
-            (None, Some(p)) => {
-                finite(file, "robot.initial.ee_position", p)?;
-                let guess = r.initial.q_guess.unwrap_or(Q_INIT_PAPER);
-                finite(file, "robot.initial.q_guess", &guess)?;
-                let target = Isometry3::from_parts(Translation3::from(v3(p)), UnitQuaternion::identity());
-                let ik = solve_ik(&model, ee, &target, &ArmVec::from_column_slice(&guess));
-                if ik.residual > 1e-9 {
-                    return Err(SimError::Ik {
-                        file: file.into(),
-                        field: "robot.initial.ee_position".into(),
-                        residual: ik.residual,
-                        iterations: ik.iterations,
-                        fix: "choose a reachable EE position or a better q_guess".into(),
-                    });
-                }
-                ik.q.into()
-            }
-            _ => {
-                return Err(SimError::invalid(
-                    file,
-                    "robot.initial",
-                    "exactly one of `q` or `ee_position`",
-                    "both or neither",
-                    "give joint positions or an EE position for IK",
-                ));
-            }
-        };
+        let q0 = initial_q(r, &model, ee, &lim, file)?;
         let (disk_shape, x_disk) = link_cylinder(file, "robot.urdf", &model, &urdf, &r.ee_frame)?;
         let mut frames = vec![r.ee_frame.clone()];
         let disk_geom = geoms.len();
@@ -752,6 +638,153 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
         arm = Some(ArmConfig { model, q0, geom_frames: frames, ee_frame: r.ee_frame.clone() });
     }
 
+    let wrenches = perturbations(s, file)?;
+    Ok(SimConfig {
+        dt_s: s.dt_s,
+        substeps: s.substeps,
+        gravity: Vector3::new(0.0, 0.0, -9.81),
+        arm,
+        bodies,
+        geoms,
+        pairs,
+        wrenches,
+        solver,
+    })
+}
+
+/// The contact solver's settings: the defaults, with what the file sets.
+fn solver_params(s: &SceneFile, file: &str) -> Result<SolverParams, SimError> {
+    let mut solver = SolverParams::default();
+    if let Some(n) = s.solver.max_iterations {
+        solver.max_iterations = n.max(1);
+    }
+    if let Some(t) = s.solver.tolerance {
+        positive(file, "solver.tolerance", t, "use 1e-7")?;
+        solver.tolerance = t;
+    }
+    if let Some(e) = s.solver.erp {
+        if !(e > 0.0 && e <= 1.0) {
+            return Err(SimError::invalid(file, "solver.erp", "a number in (0, 1]", e, "use 0.2"));
+        }
+        solver.erp = e;
+    }
+    if let Some(m) = s.solver.margin {
+        positive(file, "solver.margin", m, "use 0.005")?;
+        solver.margin = m;
+    }
+    Ok(solver)
+}
+
+/// The tray: its pose and velocity, its mass from its URDF's `<inertial>` with the payloads
+/// added, and its collision cylinder (shape, pose in the tray frame).
+fn tray_body(t: &TraySection, base: &Path, file: &str) -> Result<(BodyConfig, Shape, Isometry3<f64>), SimError> {
+    finite(file, "tray.position", &t.position)?;
+    finite(file, "tray.orientation_wxyz", &t.orientation_wxyz)?;
+    finite(file, "tray.velocity", &t.velocity)?;
+    finite(file, "tray.angular_velocity", &t.angular_velocity)?;
+    let qn =
+        Quaternion::new(t.orientation_wxyz[0], t.orientation_wxyz[1], t.orientation_wxyz[2], t.orientation_wxyz[3]);
+    if (qn.norm() - 1.0).abs() > 1e-3 {
+        return Err(SimError::invalid(
+            file,
+            "tray.orientation_wxyz",
+            "a unit quaternion [w, x, y, z] (norm 1 within 1e-3)",
+            format!("{:?} (norm {:.6})", t.orientation_wxyz, qn.norm()),
+            "normalise it",
+        ));
+    }
+    let (tray_model, tray_urdf) = load_urdf(file, "tray.urdf", base, &t.urdf)?;
+    let tray_link = tray_model.root_link().to_string();
+    let inertial = tray_model
+        .link_inertial(&tray_link)
+        .map_err(|e| SimError::Urdf {
+            file: file.into(),
+            field: "tray.urdf".into(),
+            urdf: tray_urdf.clone(),
+            message: e.to_string(),
+        })?
+        .ok_or_else(|| SimError::Urdf {
+            file: file.into(),
+            field: "tray.urdf".into(),
+            urdf: tray_urdf.clone(),
+            message: format!("link {tray_link} has no <inertial>; the tray's mass comes from it"),
+        })?;
+    positive(file, "tray.urdf <inertial> mass", inertial.mass, "fix the tray URDF")?;
+    let mut mass = MassProperties { mass: inertial.mass, p_b_com: inertial.com, inertia_com_b: inertial.inertia_com };
+    for (i, p) in t.payloads.iter().enumerate() {
+        let m = p.mass_properties().map_err(|e| e.into_error(file, &format!("tray.payloads[{i}] ({})", p.name)))?;
+        mass = mass.combine(&m);
+    }
+    if mass.inertia_com_b.symmetric_eigenvalues().min() <= 0.0 {
+        return Err(SimError::invalid(
+            file,
+            "tray.urdf <inertial>",
+            "a positive definite inertia",
+            format!("{:?}", mass.inertia_com_b),
+            "fix the tray URDF",
+        ));
+    }
+    let (tray_shape, x_tray_geom) = link_cylinder(file, "tray.urdf", &tray_model, &tray_urdf, &tray_link)?;
+    let x_w_tray = Isometry3::from_parts(Translation3::from(v3(&t.position)), UnitQuaternion::from_quaternion(qn));
+    let body =
+        BodyConfig { name: "tray".into(), mass, x_w_b: x_w_tray, v_w: v3(&t.velocity), w_w: v3(&t.angular_velocity) };
+    Ok((body, tray_shape, x_tray_geom))
+}
+
+/// The arm's initial joint positions: given (within the joint limits), or by IK from an EE
+/// position (flat disk) and a guess.
+fn initial_q(
+    r: &RobotSection,
+    model: &Model,
+    ee: FrameId,
+    lim: &JointLimits,
+    file: &str,
+) -> Result<[f64; NV], SimError> {
+    match (&r.initial.q, &r.initial.ee_position) {
+        (Some(q), None) => {
+            finite(file, "robot.initial.q", q)?;
+            for (i, qi) in q.iter().enumerate() {
+                if *qi < lim.lower[i] || *qi > lim.upper[i] {
+                    return Err(SimError::invalid(
+                        file,
+                        format!("robot.initial.q[{i}]"),
+                        format!("a joint position within [{}, {}] rad", lim.lower[i], lim.upper[i]),
+                        qi,
+                        "move it inside the joint limits",
+                    ));
+                }
+            }
+            Ok(*q)
+        }
+        (None, Some(p)) => {
+            finite(file, "robot.initial.ee_position", p)?;
+            let guess = r.initial.q_guess.unwrap_or(Q_INIT_PAPER);
+            finite(file, "robot.initial.q_guess", &guess)?;
+            let target = Isometry3::from_parts(Translation3::from(v3(p)), UnitQuaternion::identity());
+            let ik = solve_ik(model, ee, &target, &ArmVec::from_column_slice(&guess));
+            if ik.residual > 1e-9 {
+                return Err(SimError::Ik {
+                    file: file.into(),
+                    field: "robot.initial.ee_position".into(),
+                    residual: ik.residual,
+                    iterations: ik.iterations,
+                    fix: "choose a reachable EE position or a better q_guess".into(),
+                });
+            }
+            Ok(ik.q.into())
+        }
+        _ => Err(SimError::invalid(
+            file,
+            "robot.initial",
+            "exactly one of `q` or `ee_position`",
+            "both or neither",
+            "give joint positions or an EE position for IK",
+        )),
+    }
+}
+
+/// The scheduled pushes on the tray.
+fn perturbations(s: &SceneFile, file: &str) -> Result<Vec<ScheduledWrench>, SimError> {
     let mut wrenches = Vec::new();
     for (i, p) in s.perturbations.iter().enumerate() {
         let f = format!("perturbations[{i}]");
@@ -777,15 +810,5 @@ pub fn resolve(s: &SceneFile, base: &Path, file: &str) -> Result<SimConfig, SimE
             p_b_point: v3(&p.point),
         });
     }
-    Ok(SimConfig {
-        dt_s: s.dt_s,
-        substeps: s.substeps,
-        gravity: Vector3::new(0.0, 0.0, -9.81),
-        arm,
-        bodies,
-        geoms,
-        pairs,
-        wrenches,
-        solver,
-    })
+    Ok(wrenches)
 }

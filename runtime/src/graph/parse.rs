@@ -82,7 +82,19 @@ pub(super) fn parse(cx: &mut Ctx, root: &LNode, path: &Path, ov: &Overrides) -> 
     });
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
-    // machines
+    let mut machines = machines(cx, root, &dir);
+    let implicit_machine = machines.is_empty();
+    if implicit_machine {
+        machines.push(Machine { name: "local".into(), zenoh: None });
+    }
+    let loops = loops(cx, root);
+    let mut raw_ops = operators(cx, root);
+    overrides(cx, &mut raw_ops, ov);
+    RawGraph { name, clock, lease_ns, machines, implicit_machine, loops, ops: raw_ops }
+}
+
+/// `machines:`, each with its Zenoh configuration file (relative to the graph's folder `dir`).
+fn machines(cx: &mut Ctx, root: &LNode, dir: &Path) -> Vec<Machine> {
     let mut machines = Vec::new();
     if let Some(ms) = root.get("machines") {
         cx.check_dups(ms, "machine");
@@ -108,12 +120,12 @@ pub(super) fn parse(cx: &mut Ctx, root: &LNode, path: &Path, ov: &Overrides) -> 
             _ => cx.err(ms.loc, format!("`machines` must be a mapping of machine names, found {}", ms.describe())),
         }
     }
-    let implicit_machine = machines.is_empty();
-    if implicit_machine {
-        machines.push(Machine { name: "local".into(), zenoh: None });
-    }
 
-    // loops
+    machines
+}
+
+/// `loops:`, each with its trigger stream, period, deadline and real-time priority.
+fn loops(cx: &mut Ctx, root: &LNode) -> Vec<RawLoopDef> {
     let mut loops: Vec<RawLoopDef> = Vec::new();
     if let Some(ls) = root.get("loops") {
         cx.check_dups(ls, "loop");
@@ -179,7 +191,11 @@ pub(super) fn parse(cx: &mut Ctx, root: &LNode, path: &Path, ov: &Overrides) -> 
         }
     }
 
-    // operators (syntax)
+    loops
+}
+
+/// `operators:`, each with its kind, machine, loop, parameters and inputs (as written).
+fn operators(cx: &mut Ctx, root: &LNode) -> Vec<RawOp> {
     let mut raw_ops: Vec<RawOp> = Vec::new();
     match root.get("operators") {
         None => cx.err(root.loc, "missing key `operators`: a graph needs at least one operator"),
@@ -254,7 +270,11 @@ pub(super) fn parse(cx: &mut Ctx, root: &LNode, path: &Path, ov: &Overrides) -> 
         }
     }
 
-    // overrides
+    raw_ops
+}
+
+/// The command line's `--place OP=MACHINE` and `--set OP.FIELD=VALUE`.
+fn overrides(cx: &mut Ctx, raw_ops: &mut [RawOp], ov: &Overrides) {
     for (opn, m) in &ov.place {
         match raw_ops.iter_mut().find(|o| &o.name == opn) {
             Some(o) => o.machine = Some((m.clone(), Loc::default())),
@@ -285,8 +305,6 @@ pub(super) fn parse(cx: &mut Ctx, root: &LNode, path: &Path, ov: &Overrides) -> 
             cx.diags.push(Diagnostic { loc: None, message: format!("--set {opn}.{field}={value}: {e}") });
         }
     }
-
-    RawGraph { name, clock, lease_ns, machines, implicit_machine, loops, ops: raw_ops }
 }
 
 /// Inserts `value` at dotted `path` under `node` (creating mappings), marking it as an override.
