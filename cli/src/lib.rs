@@ -27,8 +27,17 @@ pub struct Cli<E: Subcommand> {
 #[derive(Subcommand, Debug)]
 pub enum NoCommands {}
 
+/// The runtime's commands, then the binary's own.
 #[derive(Subcommand, Debug)]
 enum Command<E: Subcommand> {
+    #[command(flatten)]
+    Runtime(RuntimeCommand),
+    #[command(flatten)]
+    Binary(E),
+}
+
+#[derive(Subcommand, Debug)]
+enum RuntimeCommand {
     /// Validate a graph file; prints every error as FILE:LINE:COL: message. Exit 0 if valid.
     Check {
         /// Graph file.
@@ -87,9 +96,6 @@ enum Command<E: Subcommand> {
         #[command(subcommand)]
         what: BenchWhat,
     },
-    /// The binary's own commands.
-    #[command(flatten)]
-    Binary(E),
 }
 
 #[derive(Subcommand, Debug)]
@@ -252,14 +258,13 @@ pub fn main_with<E: Subcommand>(registry: Registry, binary: impl FnOnce(E) -> Ex
     };
     match cli.command {
         Command::Binary(e) => binary(e),
-        command => run(command, &registry),
+        Command::Runtime(command) => run(command, &registry),
     }
 }
 
-fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
+fn run(command: RuntimeCommand, reg: &Registry) -> ExitCode {
     match command {
-        Command::Binary(_) => unreachable!("the binary's commands are run by main_with"),
-        Command::Check { file } => match load_file(&file, reg, &Overrides::default()) {
+        RuntimeCommand::Check { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
                 println!(
                     "{}: ok ({} operators, {} machines, {} loops)",
@@ -276,8 +281,8 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        Command::Launch(args) => launch(args, reg),
-        Command::List { net, graph, json } => with_session(&net, |session| {
+        RuntimeCommand::Launch(args) => launch(args, reg),
+        RuntimeCommand::List { net, graph, json } => with_session(&net, |session| {
             let l = crate::monitor::list(&session, graph.as_deref());
             if json {
                 println!("{}", serde_json::to_string(&l).unwrap_or_default());
@@ -293,7 +298,7 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
             }
             ExitCode::SUCCESS
         }),
-        Command::Echo { stream, net, limits } => with_session(&net, |session| {
+        RuntimeCommand::Echo { stream, net, limits } => with_session(&net, |session| {
             let stop = stop_on_signal();
             let mut out = std::io::stdout().lock();
             match crate::monitor::echo(&session, reg, &stream, limits.limits(), &stop, &mut out) {
@@ -301,7 +306,7 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
                 Err(e) => fail(e),
             }
         }),
-        Command::Hz { stream, net, limits } => with_session(&net, |session| {
+        RuntimeCommand::Hz { stream, net, limits } => with_session(&net, |session| {
             let stop = stop_on_signal();
             let mut out = std::io::stdout().lock();
             match crate::monitor::hz(&session, &stream, limits.limits(), &stop, &mut out) {
@@ -309,7 +314,7 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
                 Err(e) => fail(e),
             }
         }),
-        Command::Record { output, streams, net, limits } => with_session(&net, |session| {
+        RuntimeCommand::Record { output, streams, net, limits } => with_session(&net, |session| {
             let stop = stop_on_signal();
             match crate::monitor::record(&session, reg, &streams, &output, limits.limits(), &stop) {
                 Ok(n) => {
@@ -319,7 +324,7 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
                 Err(e) => fail(e),
             }
         }),
-        Command::Bench {
+        RuntimeCommand::Bench {
             what: BenchWhat::Transport { json, samples, setup, hop_role, hop_endpoint, hop_setup, hop_cpu },
         } => {
             init_logging();
@@ -331,7 +336,7 @@ fn run<E: Subcommand>(command: Command<E>, reg: &Registry) -> ExitCode {
             });
             crate::bench::transport_cli(json, samples, &setup, role)
         }
-        Command::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
+        RuntimeCommand::Graph { file } => match load_file(&file, reg, &Overrides::default()) {
             Ok(g) => {
                 print!("{}", crate::mermaid::mermaid(&g, reg));
                 ExitCode::SUCCESS
