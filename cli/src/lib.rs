@@ -28,6 +28,8 @@ pub struct Cli<E: Subcommand> {
 pub enum NoCommands {}
 
 /// The runtime's commands, then the binary's own.
+// Parsed once per process: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug)]
 enum Command<E: Subcommand> {
     #[command(flatten)]
