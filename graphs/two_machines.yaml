@@ -51,7 +51,7 @@ operators:
     machine: robot
     kind: task
     loop: control
-    # Lift only with the palm under the tray (estimated centre within 6.8 cm of the palm's for
+    # Lift only with the palm under the tray (estimated centre within 6 cm of the palm's for
     # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
     # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
     # Table I's targets; the place (T3) counts only once the tray has stopped (< 5 cm/s). After
