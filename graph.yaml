@@ -45,7 +45,7 @@ operators:
     kind: task
     loop: control
     # Lift only with the palm under the tray (estimated centre within 6 cm of the palm's for
-    # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
+    # 0.1 s). If it is not there 0.3 s after the idle time, put the tray back on the supports and
     # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
     # After the third target the palm lets go: C3 holds the tray where it was placed and takes
     # the EE down and back to its start, so the supports carry the tray (see operators/task).

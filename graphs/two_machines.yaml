@@ -52,7 +52,7 @@ operators:
     kind: task
     loop: control
     # Lift only with the palm under the tray (estimated centre within 6 cm of the palm's for
-    # 0.1 s). If it is not there 1 s after the idle time, put the tray back on the supports and
+    # 0.1 s). If it is not there 0.3 s after the idle time, put the tray back on the supports and
     # drag it again (up to 2 retries; then PalmNotUnderTray, the tray left on the supports).
     # Table I's targets; the place (T3) counts only once the tray has stopped (< 5 cm/s). After
     # it the palm lets go (C3 plans a free EE motion down and back; see operators/task).

@@ -230,13 +230,15 @@ pub struct PalmGate {
     pub max_offset_m: f64,
     /// The offset must stay within `max_offset_m` this long (the estimate is noisy), s. Default 0.1.
     pub dwell_s: f64,
-    /// Longest wait for the palm past the idle time, s. Default 1.
+    /// Longest wait for the palm past the idle time, s. Default 0.3: the palm does not get
+    /// under a resting tray by waiting (below), so a longer wait only delays the retry (1 s gave
+    /// the sweep's seeds 1-20 the same outcomes, 0.84 s later at the median).
     pub timeout_s: f64,
     /// Times a timed-out gate starts over instead of ending the run, per cycle. Default 0.
     pub retries: u32,
     /// Where a retry first puts the tray back, with its idle time (then the gated target and
     /// everything before it are pursued again). Default: back on the supports where it started,
-    /// the palm under its overhang, 0.5 s idle.
+    /// the palm under its overhang (10 cm behind the tray's centre), 0.3 s idle.
     pub retry: TargetSpec,
 }
 
@@ -246,9 +248,9 @@ impl Default for PalmGate {
             target: 0,
             max_offset_m: 0.06,
             dwell_s: 0.1,
-            timeout_s: 1.0,
+            timeout_s: 0.3,
             retries: 0,
-            retry: TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.5),
+            retry: TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.3),
         }
     }
 }
@@ -730,7 +732,8 @@ mod tests {
 
     #[test]
     fn palm_gate_holds_the_lift_until_the_palm_is_under_the_tray() {
-        let mut s = gated();
+        let gate = PalmGate { timeout_s: 1.0, ..Default::default() };
+        let mut s = TaskSequencer::new(TaskParams { palm_gate: Some(gate), ..Default::default() }).unwrap();
         let (ee, tray) = ([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]); // 7 cm off: would tip
         s.update(0.0, &state_with_ee(ee, tray));
         assert_eq!(s.output().reached_at_s[0], 0.0);
@@ -769,9 +772,9 @@ mod tests {
         let mut s = gated();
         let x = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]);
         s.update(0.0, &x);
-        s.update(1.5, &x); // idle 0.5 s + timeout 1 s: not yet past
+        s.update(0.79, &x); // idle 0.5 s + timeout 0.3 s: not yet past
         assert_eq!(s.output().outcome, TaskOutcome::Running);
-        s.update(1.501, &x);
+        s.update(0.801, &x);
         assert_eq!(s.output().outcome, TaskOutcome::PalmNotUnderTray);
         assert_eq!(s.output().phase, 0, "never lifted");
         s.update(2.0, &state_with_ee([0.45, 0.0, 0.47], [0.45, 0.0, 0.485]));
@@ -792,7 +795,7 @@ mod tests {
         .unwrap();
         let off = state_with_ee([0.41, 0.0, 0.47], [0.48, 0.0, 0.485]); // palm 7 cm off
         s.update(0.0, &off);
-        s.update(1.501, &off); // the gate times out: retry 1 of 1
+        s.update(0.801, &off); // the gate times out: retry 1 of 1
         let o = *s.output();
         assert_eq!((o.outcome, o.retries, o.retrying, o.phase), (TaskOutcome::Running, 1, true, 0));
         assert!(o.reached_at_s[0].is_nan(), "target 1 is pursued again");
@@ -802,9 +805,9 @@ mod tests {
         let back = state_with_ee([0.6, 0.0, 0.47], [0.69, 0.0, 0.485]);
         s.update(2.0, &back);
         assert_eq!(s.output().outcome, TaskOutcome::Running);
-        s.update(2.49, &back);
-        assert!(s.output().retrying, "0.5 s idle on the supports");
-        s.update(2.5, &back);
+        s.update(2.29, &back);
+        assert!(s.output().retrying, "0.3 s idle on the supports");
+        s.update(2.301, &back);
         assert!(!s.output().retrying);
         assert_eq!(s.output().x_des[7..10], [0.45, 0.0, 0.485], "the drag again");
         // This time the palm ends under the tray: the lift follows.
@@ -820,7 +823,7 @@ mod tests {
         })
         .unwrap();
         s.update(0.0, &off);
-        s.update(1.501, &off);
+        s.update(0.801, &off);
         s.update(2.0, &back);
         s.update(2.5, &back);
         s.update(3.0, &off);
