@@ -52,7 +52,8 @@ pub enum TaskOutcome {
     /// The tray strayed farther than the task's `hold_radius_m` from a reached target during its
     /// idle time.
     TrayLost,
-    /// The palm did not get under the tray before the lift within the task's palm gate timeout.
+    /// The palm did not get under the tray before the lift within the task's palm gate timeout,
+    /// or the drag stalled short of the gated target, with no retry left.
     PalmNotUnderTray,
     /// The EE left the task's EE workspace box (the planner's box grown by a margin): the run
     /// is stopped, as the paper's authors stopped theirs.

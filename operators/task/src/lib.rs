@@ -8,9 +8,9 @@
 //! ...): a cycle ends when its last target is reached, and the next starts at once.
 //! The idle times are minimums: with a [`PalmGate`] (graph.yaml uses one at target 1) the lift
 //! also waits until the estimated tray centre is over the palm. A palm that does not get there
-//! in time makes the sequencer put the tray back on the supports and drag it again (up to
-//! [`PalmGate::retries`] times per cycle), then ends the run with [`TaskOutcome::PalmNotUnderTray`]
-//! before the tray is lifted.
+//! in time, or a drag that stalls short of the gated target, makes the sequencer put the tray
+//! back on the supports and drag it again (up to [`PalmGate::retries`] times per cycle), then
+//! ends the run with [`TaskOutcome::PalmNotUnderTray`] before the tray is lifted.
 //! Like the authors' code, the idle timer starts at the first entry and does not restart if the
 //! tray leaves the ball again (but it is measured exactly, without their whole-second
 //! truncation). Unlike that code, a tray that strays farther than `hold_radius_m` from a reached
@@ -234,8 +234,19 @@ pub struct PalmGate {
     /// under a resting tray by waiting (below), so a longer wait only delays the retry (1 s gave
     /// the sweep's seeds 1-20 the same outcomes, 0.84 s later at the median).
     pub timeout_s: f64,
-    /// Times a timed-out gate starts over instead of ending the run, per cycle. Default 0.
+    /// Times a timed-out gate or a stalled drag starts over instead of ending the run, per
+    /// cycle. Default 0.
     pub retries: u32,
+    /// A drag that stalls short of the gated target starts over too: once the tray has moved
+    /// [`STALL_MOVED_M`] from where the pursuit began and then stays slower than
+    /// `stall_speed_mps` for `stall_s`, without the target reached, s. Default 0.5. Why: with an
+    /// accurate tray state the first drag often stops the tray 5.1-5.2 cm from T1, just outside
+    /// the 5 cm ball (the contact-aware estimator: 5 of 20 sweep seeds; the constant-velocity
+    /// filter runs ahead of the decelerating tray and declares it), and the gate, which starts
+    /// at the target's declaration, would wait for the time limit.
+    pub stall_s: f64,
+    /// The tray speed under which a drag counts as stalled, m/s. Default 0.02.
+    pub stall_speed_mps: f64,
     /// Where a retry first puts the tray back, with its idle time (then the gated target and
     /// everything before it are pursued again). Default: back on the supports where it started,
     /// the palm under its overhang (10 cm behind the tray's centre), 0.3 s idle.
@@ -250,10 +261,16 @@ impl Default for PalmGate {
             dwell_s: 0.1,
             timeout_s: 0.3,
             retries: 0,
+            stall_s: 0.5,
+            stall_speed_mps: 0.02,
             retry: TargetSpec::at([0.7, 0.0, 0.485], [0.6, 0.0, 0.47], 0.3),
         }
     }
 }
+
+/// How far the tray must have moved from where the pursuit of the gated target began before a
+/// slow tray counts as a stalled drag (not as the tray still resting before the drag starts), m.
+pub const STALL_MOVED_M: f64 = 0.02;
 
 /// A parameter the task cannot use.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -327,6 +344,8 @@ impl TaskParams {
                 ("palm_gate.max_offset_m", g.max_offset_m, true),
                 ("palm_gate.dwell_s", g.dwell_s, false),
                 ("palm_gate.timeout_s", g.timeout_s, true),
+                ("palm_gate.stall_s", g.stall_s, true),
+                ("palm_gate.stall_speed_mps", g.stall_speed_mps, true),
             ] {
                 if !(v.is_finite() && (v > 0.0 || (!positive && v == 0.0))) {
                     let rule = if positive { "must be a positive number" } else { "must be >= 0" };
@@ -401,6 +420,10 @@ pub struct TaskSequencer {
     still_since_s: Option<f64>,
     /// When a retry's tray target was reached, s.
     retry_reached_s: Option<f64>,
+    /// Where the tray was when the pursuit of the gated target began (the stall watch).
+    pursuit_from: Option<Vector3<f64>>,
+    /// Since when the dragged tray has been slower than the gate's `stall_speed_mps`, s.
+    slow_since_s: Option<f64>,
 }
 
 impl TaskSequencer {
@@ -426,6 +449,8 @@ impl TaskSequencer {
             under_since_s: None,
             still_since_s: None,
             retry_reached_s: None,
+            pursuit_from: None,
+            slow_since_s: None,
         };
         let first = s.params.targets[0];
         s.write_target(&first, &UnitQuaternion::identity());
@@ -526,6 +551,8 @@ impl TaskSequencer {
                 self.cycle_start_s = Some(t_s);
                 self.cycle_retries = 0;
                 self.under_since_s = None;
+                self.pursuit_from = None;
+                self.slow_since_s = None;
             }
         } else if p_tray.z < self.params.fall_z_m {
             self.out.outcome = TaskOutcome::TrayFell;
@@ -566,6 +593,7 @@ impl TaskSequencer {
         }
         let reached = self.out.reached_at_s[k];
         if reached.is_nan() {
+            self.watch_stall(t_s, k, p_tray, &Vector3::from(x.v_tray()));
             return;
         }
         if (p_tray - Vector3::from(spec.tray)).norm() > self.params.hold_radius_m {
@@ -590,19 +618,39 @@ impl TaskSequencer {
         if idle_done && t_s - since_s >= g.dwell_s {
             self.out.phase += 1;
         } else if t_s - reached - spec.idle_s > g.timeout_s {
-            if self.cycle_retries < g.retries {
-                // Start over: the tray goes back, then the targets up to the gated one are
-                // pursued again.
-                self.cycle_retries += 1;
-                self.out.retries += 1;
-                self.out.retrying = true;
-                self.retry_reached_s = None;
-                self.under_since_s = None;
-                self.out.phase = 0;
-                self.out.reached_at_s[..=k].fill(f64::NAN);
-            } else {
-                self.out.outcome = TaskOutcome::PalmNotUnderTray;
-            }
+            self.start_over(k, &g);
+        }
+    }
+
+    /// The stall watch of a drag to gated target `k` not yet reached: a tray that moved and then
+    /// stopped short starts the drag over ([`PalmGate::stall_s`]).
+    fn watch_stall(&mut self, t_s: f64, k: usize, p_tray: &Vector3<f64>, v_tray: &Vector3<f64>) {
+        let Some(g) = self.params.palm_gate.filter(|g| g.target == k) else { return };
+        let from = *self.pursuit_from.get_or_insert(*p_tray);
+        if (p_tray - from).norm() < STALL_MOVED_M || v_tray.norm() >= g.stall_speed_mps {
+            self.slow_since_s = None;
+            return;
+        }
+        if t_s - *self.slow_since_s.get_or_insert(t_s) >= g.stall_s {
+            self.start_over(k, &g);
+        }
+    }
+
+    /// Starts the drag over (the tray goes back, then the targets up to the gated one `k` are
+    /// pursued again), or ends the run with [`TaskOutcome::PalmNotUnderTray`] out of retries.
+    fn start_over(&mut self, k: usize, g: &PalmGate) {
+        if self.cycle_retries < g.retries {
+            self.cycle_retries += 1;
+            self.out.retries += 1;
+            self.out.retrying = true;
+            self.retry_reached_s = None;
+            self.under_since_s = None;
+            self.pursuit_from = None;
+            self.slow_since_s = None;
+            self.out.phase = 0;
+            self.out.reached_at_s[..=k].fill(f64::NAN);
+        } else {
+            self.out.outcome = TaskOutcome::PalmNotUnderTray;
         }
     }
 
@@ -784,6 +832,42 @@ mod tests {
         s.update(0.0, &x);
         s.update(0.5, &x);
         assert_eq!(s.output().phase, 1);
+    }
+
+    /// A drag that moves the tray and leaves it at rest 5.2 cm short of T1 (never declared)
+    /// starts over after the gate's `stall_s`; the tray resting where the drag starts, or still
+    /// moving, is no stall; a second stall with no retry left ends the run before any lift.
+    #[test]
+    fn a_drag_that_stalls_short_of_the_gated_target_starts_over() {
+        let gate = PalmGate { retries: 1, ..Default::default() };
+        let mut s = TaskSequencer::new(TaskParams { palm_gate: Some(gate), ..Default::default() }).unwrap();
+        let resting = state([0.7, 0.0, 0.485]);
+        s.update(0.0, &resting);
+        s.update(1.0, &resting);
+        assert!(!s.output().retrying, "at rest where the drag starts: not a stall");
+        let mut moving = state([0.55, 0.0, 0.485]);
+        moving[16] = -0.3;
+        s.update(1.1, &moving);
+        s.update(2.0, &moving);
+        assert!(!s.output().retrying, "still moving");
+        let short = state([0.502, 0.0, 0.485]);
+        s.update(2.1, &short);
+        s.update(2.59, &short);
+        assert!(!s.output().retrying, "stalled for less than 0.5 s");
+        assert!(s.output().reached_at_s[0].is_nan(), "5.2 cm away: T1 not reached");
+        s.update(2.61, &short);
+        let o = *s.output();
+        assert_eq!((o.outcome, o.retries, o.retrying), (TaskOutcome::Running, 1, true));
+        assert_eq!(o.x_des[7..10], [0.7, 0.0, 0.485], "the tray goes back onto the supports");
+        let back = state([0.69, 0.0, 0.485]);
+        s.update(3.0, &back);
+        s.update(3.301, &back);
+        assert!(!s.output().retrying, "the drag again");
+        s.update(3.35, &back);
+        s.update(3.4, &short);
+        s.update(3.91, &short);
+        assert_eq!(s.output().outcome, TaskOutcome::PalmNotUnderTray, "stalled again, no retry left");
+        assert_eq!(s.output().phase, 0, "never lifted");
     }
 
     #[test]
