@@ -51,6 +51,11 @@ pub struct C3OpParams {
     /// gap the LCS sees between the resting tray and them; negative: above). Default 0 (the
     /// simulator's geometry).
     pub support_gap_m: f64,
+    /// Least time between the states of two solves, ms: a state newer than the last solved one
+    /// by less is skipped. Default 0 (every state C3 is free for: in real time as fast as it
+    /// solves). The paper's authors got plans at 30-60 Hz; a lockstep graph solves every
+    /// `latency_ms` of graph time.
+    pub min_period_ms: f64,
 }
 
 impl Default for C3OpParams {
@@ -63,6 +68,7 @@ impl Default for C3OpParams {
             tray_inertia: TrayInertia::UniformCylinder,
             release_speed_mps: 0.1,
             support_gap_m: 0.0,
+            min_period_ms: 0.0,
         }
     }
 }
@@ -72,6 +78,7 @@ impl Params for C3OpParams {
         check.in_range("latency_ms", self.latency_ms, 0.0, 1000.0);
         check.in_range("release_speed_mps", self.release_speed_mps, 1e-3, 1.0);
         check.in_range("support_gap_m", self.support_gap_m, -0.02, 0.02);
+        check.in_range("min_period_ms", self.min_period_ms, 0.0, 1000.0);
     }
 }
 
@@ -89,6 +96,8 @@ pub struct C3Op {
     /// Latency compensation uses the previous solve's wall time (else `latency_ms`).
     measured_solve_time: bool,
     failures: u64,
+    /// Stamp of the last state solved from, ns (the `min_period_ms` spacing).
+    last_state_ns: Option<u64>,
 }
 
 palmflow_api::ports! {
@@ -140,12 +149,18 @@ impl Operator for C3Op {
             plan: ports.plan,
             diagnostics: ports.diagnostics,
             failures: 0,
+            last_state_ns: None,
         })
     }
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let (Some(state), Some(target)) = (io.read(&self.state), io.read(&self.target)) else { return Ok(()) };
         let (x, x_des, t_state_ns, release) = (state.x, target.x_des, state.stamp_ns, target.release);
+        let period_ns = (self.params.min_period_ms * 1e6) as u64;
+        if self.last_state_ns.is_some_and(|last| t_state_ns < last.saturating_add(period_ns)) {
+            return Ok(());
+        }
+        self.last_state_ns = Some(t_state_ns);
         let solve_time_s = if self.measured_solve_time { self.last_solve_s } else { self.params.latency_ms * 1e-3 };
         let started = Instant::now();
         let t_state_s = io.secs(t_state_ns);
