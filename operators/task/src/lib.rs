@@ -224,9 +224,9 @@ pub struct PalmGate {
     /// Largest horizontal distance of the estimated tray centre from the EE (palm) centre for
     /// the next target to be given, m. Default 0.06: lockstep lifts held from true offsets up
     /// to 6.5 cm and tipped from 6.9 cm on; in real time beside monitors (the test build, C3 at
-    /// 200-450 Hz) lifts from 6.7 cm tipped in 3 of 3 runs while 5.5-6.6 cm held, so the gate
-    /// keeps the estimate's error (p50 2-5 mm there) inside 6.5 cm. With 0.068 the task
-    /// succeeded in 10 of 16 such runs, with 0.06 in 15 of 16 (README, Real time).
+    /// 200-450 Hz) 4 of 16 runs lost the tray in the hold after lifts from 6.4-6.7 cm, so the
+    /// gate keeps a margin for the estimate's error (p50 2-5 mm there). With 0.068 the task
+    /// succeeded in 10 of 16 such runs, with 0.06 in 23 of 24 (README, What it took).
     pub max_offset_m: f64,
     /// The offset must stay within `max_offset_m` this long (the estimate is noisy), s. Default 0.1.
     pub dwell_s: f64,
