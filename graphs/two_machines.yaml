@@ -71,8 +71,12 @@ operators:
   c3:
     machine: mpc
     kind: c3
-    # Table III with two tuned deviations (see the file); C3's solve time modelled as 20 ms.
-    params: { file: ../params/c3_tray_tuned.yaml, object_scene: ../models/scenes/tray_supports.yaml, latency_ms: 20 }
+    # Table III with two tuned deviations (see the file). C3's delay modelled as 2 ms: the plan
+    # age measured at the loop in real time (p50 2.1 ms, one process and split over two
+    # network namespaces; C3+ solves in 0.9 ms p50). With 20 ms (C3 at 50 Hz, within the
+    # paper's 30-60 Hz) 11 of sweep seeds 1-20 retry the drag and 18 succeed; with 2 ms none
+    # retries and 20 succeed, as in real time (README, Experiments).
+    params: { file: ../params/c3_tray_tuned.yaml, object_scene: ../models/scenes/tray_supports.yaml, latency_ms: 2 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
     machine: robot
