@@ -29,8 +29,8 @@ fn the_control_loop_of_graph_yaml_allocates_nothing_after_warm_up() {
         let t = k * MS;
         h.activate("sim", t).unwrap();
         h.activate("pose", t).unwrap();
-        if k % 20 == 0 {
-            h.activate("c3", t).unwrap(); // 50 Hz, 20 ms modelled solve time
+        if k % 2 == 0 {
+            h.activate("c3", t).unwrap(); // every 2 ms: graph.yaml models C3's delay as 2 ms
         }
         let n = allocations();
         h.activate("control", t).unwrap();
