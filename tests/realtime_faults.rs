@@ -26,10 +26,11 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 const START: &str = "running graph";
 /// Longest loop cycle a test accepts, ms. On this VM (a Firecracker guest with 2 vCPUs, no
 /// real-time kernel) single cycles of 2-7 ms come about once per 10^4 cycles even with the loop at
-/// SCHED_FIFO and the memory locked; they coincide with hypervisor steal time (the guest's
-/// /proc/stat counts 10-20 ms stolen in a 13 s run). A loop that waited on the network or on a
-/// reader would take 50 ms (the slow subscriber) to seconds (a link cut).
-const MAX_CYCLE_MS: f64 = 10.0;
+/// SCHED_FIFO and the memory locked, and a single one of 18-25 ms about once in 30 runs (one came
+/// at 0.36 s of a run, before its fault was injected); they coincide with hypervisor steal time
+/// (the guest's /proc/stat counts 10-20 ms stolen in a 13 s run). A loop that waited on the
+/// network or on a reader would take 50 ms (the slow subscriber) to seconds (a link cut).
+const MAX_CYCLE_MS: f64 = 30.0;
 /// The trajectory's `max_plan_age_s` in the shipped graphs.
 const MAX_PLAN_AGE_S: f64 = 0.15;
 
