@@ -38,6 +38,24 @@ pub struct TrajectoryParams {
     /// knots' positions and velocities) or `first_order_hold` (the paper's authors': linear
     /// positions, their slope, the planned velocities' finite difference as acceleration).
     pub interpolation: Interpolation,
+    /// Where a new plan's trajectory starts: `command` (ours, default: from the current command's
+    /// position and velocity, so a replan never jumps the setpoint; knots closer than
+    /// `min_knot_lead_s` are skipped) or `plan` (the paper's authors': the plan's knots as they
+    /// are, knot 0 being C3's initial state, the measured or latency-predicted EE; before knot 0
+    /// it is held, `c3-dairlib-notes.md` 3.5). With `command` and plans faster than the knot
+    /// spacing the setpoint keeps heading for knot 1 and never returns to the measured EE.
+    pub start: PlanStart,
+}
+
+/// Where the trajectory of a new plan starts ([`TrajectoryParams::start`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStart {
+    /// From the current command: continuous position and velocity (ours).
+    #[default]
+    Command,
+    /// From the plan's own knot 0 (the paper's authors').
+    Plan,
 }
 
 /// An axis-aligned box in world, m.
@@ -63,6 +81,7 @@ impl Default for TrajectoryParams {
             ee_box: None,
             min_knot_lead_s: 0.04,
             interpolation: Interpolation::Hermite,
+            start: PlanStart::Command,
         }
     }
 }
@@ -255,6 +274,15 @@ impl TrajectoryGenerator {
         let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
         self.traj.interpolation = self.params.interpolation;
+        self.plan_t0_s = plan.t0_s;
+        self.mode = TrajectoryMode::Tracking;
+        if self.params.start == PlanStart::Plan {
+            for (i, (x, u)) in plan.x.iter().zip(plan.u).enumerate() {
+                // check_plan bounds the knot count and the times increase: cannot fail.
+                let _ = self.traj.push(plan.t0_s + i as f64 * plan.dt_s, x.p_ee(), x.v_ee(), self.env_force(*u));
+            }
+            return Ok(());
+        }
         if let Some(c) = current {
             // Position and velocity continue from the current command (no jump); the force is the
             // new plan's, first-order hold at `t_now_s`: the plan's first input is the one to apply
@@ -276,8 +304,6 @@ impl TrajectoryGenerator {
             let (x, u) = (plan.x[plan.x.len() - 1], plan.u[plan.u.len() - 1]);
             let _ = self.traj.push(t_now_s, x.p_ee(), [0.0; 3], self.env_force(u));
         }
-        self.plan_t0_s = plan.t0_s;
-        self.mode = TrajectoryMode::Tracking;
         Ok(())
     }
 
@@ -434,6 +460,36 @@ mod tests {
         let (skipped, blended) = (peak_accel(0.04), peak_accel(0.0));
         assert!(skipped < 10.0, "with the default lead the command accelerates at {skipped} m/s^2");
         assert!(blended > 50.0, "the short segments reach {blended} m/s^2 (the test would not see the fault)");
+    }
+
+    /// The authors' start: each plan's trajectory begins at its own knot 0 (C3's initial state),
+    /// so with replans faster than the knot spacing the setpoint returns to where C3 saw the EE
+    /// each time; from the current command it ratchets on toward knot 1 plan after plan.
+    #[test]
+    fn a_plan_start_returns_to_the_plans_knot_0_each_replan() {
+        let run = |start: PlanStart| {
+            let params = TrajectoryParams { start, interpolation: Interpolation::FirstOrderHold, ..Default::default() };
+            let mut g = TrajectoryGenerator::new(params).unwrap();
+            g.update(0.0, [0.5, 0.0, 0.45]);
+            // The EE stays at 0.5 and every plan, 25 ms apart, puts knot 1 at 0.6.
+            let mut x = vec![[0.0; 19]; 5];
+            for (i, k) in x.iter_mut().enumerate() {
+                k[0] = if i == 0 { 0.5 } else { 0.6 };
+                k[2] = 0.45;
+            }
+            let u = vec![[-10.0, 0.0, 0.0]; 5];
+            let mut p = 0.0;
+            for k in 0..20 {
+                let t = 0.025 * k as f64;
+                g.on_plan(&PlanView { t0_s: t, dt_s: 0.075, x: &x, u: &u }, t).unwrap();
+                p = g.update(t + 0.024, [0.5, 0.0, 0.45]).p.x;
+            }
+            p
+        };
+        let (authors, ours) = (run(PlanStart::Plan), run(PlanStart::Command));
+        // Knot 0 to knot 1 is 10 cm in 75 ms: 24 ms along is 3.2 cm.
+        assert!((authors - 0.532).abs() < 1e-9, "from knot 0 each time: {authors}");
+        assert!(ours > 0.59, "from the current command the setpoint reaches knot 1: {ours}");
     }
 
     #[test]

@@ -29,7 +29,7 @@ mod hermite;
 pub mod operator;
 
 pub use generator::{
-    EE_DISK_WEIGHT_N, EeBox, ParamError, PlanError, PlanView, RejectionCounts, TrajectoryGenerator, TrajectoryMode,
-    TrajectoryParams,
+    EE_DISK_WEIGHT_N, EeBox, ParamError, PlanError, PlanStart, PlanView, RejectionCounts, TrajectoryGenerator,
+    TrajectoryMode, TrajectoryParams,
 };
 pub use hermite::{EE_TRAJECTORY_MAX_KNOTS, EeSample, EeTrajectory, Interpolation, TrajectoryError};
