@@ -2,7 +2,8 @@
 # as this stack allows, for side-by-side results with ../graph.yaml (our best configuration):
 #  - C3: Table III exactly (../params/c3_tray.yaml): the exact MIQP projection, tray velocity
 #    zeroed in C3's initial state as the authors' code, EE x limit 0.4, tray velocity weight 5;
-#  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule);
+#  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule), no
+#    torque-rate bound in its QP;
 #  - trajectory: the authors' first-order hold between plan knots (linear positions, their slope,
 #    the planned velocities' finite difference as acceleration);
 #  - task: Table I, no palm gate, no retries (plus the authors' EE abort and a release after T3);
@@ -54,7 +55,9 @@ operators:
   osc:
     kind: osc
     loop: control
-    params: { urdf: ../models/panda_with_disk.urdf }
+    # The authors' OSC has no torque-rate bound (libfranka's rate limiter, here franka_io,
+    # clamps each joint instead).
+    params: { urdf: ../models/panda_with_disk.urdf, controller: { torque_step_limit_nm: null } }
     inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint }
   report:
     kind: report

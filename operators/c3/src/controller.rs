@@ -139,6 +139,8 @@ pub struct C3Controller {
     x_des: DVector<f64>,
     plan: Plan,
     have_plan: bool,
+    /// The release's line: when it began (s), from where and to where (world, m).
+    release_line: Option<(f64, [f64; 3], [f64; 3])>,
 }
 
 impl C3Controller {
@@ -176,6 +178,7 @@ impl C3Controller {
             x_des: DVector::zeros(NX),
             plan: Plan::new(nh, m),
             have_plan: false,
+            release_line: None,
             params,
         })
     }
@@ -228,6 +231,7 @@ impl C3Controller {
         if !t_state_s.is_finite() || !solve_time_s.is_finite() || solve_time_s < 0.0 {
             return Err(C3Error::NonFinite { what: "t_state_s / solve_time_s (finite, solve time >= 0)" });
         }
+        self.release_line = None;
         let alpha = self.params.latency.solve_time_filter_alpha;
         let tau = match self.tau_bar {
             None => solve_time_s,
@@ -285,8 +289,9 @@ impl C3Controller {
     }
 
     /// A free EE motion instead of a contact plan (the task's release, after the place): the
-    /// knots take the EE from `x`'s position along a straight line toward `p_ee_target` (world,
-    /// m) at `speed_mps`, stopping there; the tray's state is held as measured; the input only
+    /// knots take the EE along one straight line, from its position when the release began
+    /// (the first call since a contact plan) toward `p_ee_target` (world, m) at `speed_mps`,
+    /// stopping there; the tray's state is held as measured; the input only
     /// carries the EE's own weight (`u = -m_ee g`: no force on the tray) and no contact force.
     /// The plan starts at `t_state_s + solve_time_s` like a C3 plan; warm starts are kept.
     pub fn release(
@@ -305,18 +310,26 @@ impl C3Controller {
             return Err(C3Error::NonFinite { what: "t_state_s / solve_time_s / speed_mps (finite, >= 0, speed > 0)" });
         }
         let dt = self.params.dt;
+        // One line for the whole release, from where the EE was when it began: knots anchored
+        // to each new measured EE would carry the EE's own momentum into its setpoint (with
+        // soft lateral gains the EE then drifted out of the workspace).
+        let p_now: [f64; 3] = std::array::from_fn(|i| x[I_P_EE + i]);
+        let (t_start, p_start, _) = match self.release_line {
+            Some(line) if line.2 == p_ee_target => line,
+            _ => *self.release_line.insert((t_state_s, p_now, p_ee_target)),
+        };
         let plan = &mut self.plan;
-        let d: [f64; 3] = std::array::from_fn(|i| p_ee_target[i] - x[I_P_EE + i]);
+        let d: [f64; 3] = std::array::from_fn(|i| p_ee_target[i] - p_start[i]);
         let dist = d.iter().map(|v| v * v).sum::<f64>().sqrt();
         let dir: [f64; 3] = std::array::from_fn(|i| if dist > 0.0 { d[i] / dist } else { 0.0 });
         for k in 0..plan.x.ncols() {
-            let t = (solve_time_s + k as f64 * dt).max(0.0);
+            let t = (t_state_s - t_start + solve_time_s + k as f64 * dt).max(0.0);
             let s = (speed_mps * t).min(dist);
             let moving = speed_mps * t < dist;
             let mut col = plan.x.column_mut(k);
             col.copy_from_slice(x);
             for i in 0..3 {
-                col[I_P_EE + i] = x[I_P_EE + i] + dir[i] * s;
+                col[I_P_EE + i] = p_start[i] + dir[i] * s;
                 col[I_V_EE + i] = if moving { dir[i] * speed_mps } else { 0.0 };
             }
         }

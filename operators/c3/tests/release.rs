@@ -1,5 +1,5 @@
-//! The release after the place: a free EE motion (straight line at a set speed, no force on the
-//! tray, no contact force), the tray's state held, knots shifted by the solve time like a plan.
+//! The release after the place: a free EE motion (one straight line at a set speed from where
+//! the release began, no force on the tray, no contact force), the tray's state held, knots shifted by the solve time like a plan.
 #![allow(clippy::needless_range_loop)]
 
 use palmflow_c3::params::C3Params;
@@ -53,6 +53,18 @@ fn release_moves_the_ee_in_a_straight_line_at_the_set_speed_and_pushes_nothing()
         assert!((p.u[(2, k)] - m_ee * 9.81).abs() < 0.01 * m_ee, "{}", p.u[(2, k)]);
     }
     assert!(p.lambda.iter().all(|l| *l == 0.0));
+    // The line stays where the release began: an EE measured 3 cm aside 0.1 s later does not
+    // move the knots (anchored to each measurement, they would carry the EE's drift along).
+    let mut drifted = x.clone();
+    drifted[1] = -0.03;
+    let p = c.release(&drifted, target, 2.1, 0.02, 0.1).unwrap();
+    for k in 0..p.x.ncols() {
+        let s = (0.1 * (0.12 + k as f64 * p.dt_s)).min(dist);
+        for i in 0..3 {
+            let expect = x[i] + dir[i] * s;
+            assert!((p.x[(i, k)] - expect).abs() < 1e-12, "knot {k} axis {i}: {} vs {expect}", p.x[(i, k)]);
+        }
+    }
     // Far enough on: the EE stops at the target, at rest.
     let mut x2 = x.clone();
     x2[0..3].copy_from_slice(&[0.551, 0.0, 0.431]);

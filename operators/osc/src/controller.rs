@@ -216,6 +216,7 @@ impl Osc {
             r => r.copied(),
         };
         self.build_qp(state, reference.as_ref());
+        self.set_torque_bounds();
         match self.params.solver {
             SolverKind::Dense => self.dense.solve(&self.qp, &mut self.sol),
             SolverKind::Clarabel => self.clarabel.solve(&self.qp, &mut self.sol),
@@ -321,6 +322,21 @@ impl Osc {
         d.lambda_des = self.qp.lambda_des.into();
     }
 
+    /// This tick's torque box: the joint limits, within `torque_step_limit_nm` of the previous
+    /// command (none before the first).
+    fn set_torque_bounds(&mut self) {
+        for i in 0..NV {
+            let lim = self.params.torque_limit_nm[i];
+            let (mut lo, mut hi) = (-lim, lim);
+            if let (Some(step), Some(prev)) = (self.params.torque_step_limit_nm, self.last_tau) {
+                lo = lo.max(prev[i] - step);
+                hi = hi.min(prev[i] + step);
+            }
+            self.qp.u_min[i] = lo;
+            self.qp.u_max[i] = hi;
+        }
+    }
+
     /// Sends the previous command again; before any command exists, gravity compensation
     /// (`g(q)` clamped to the limits, if q is finite; else zero).
     fn fallback(&mut self, state: &JointState, status: OscStatus) {
@@ -344,6 +360,12 @@ impl Osc {
     /// Total joint torque `u` of the last QP solution (7), N m (including gravity).
     pub fn last_qp_torque(&self) -> Vector7 {
         self.sol.u
+    }
+
+    /// Takes `tau` as the previous command (the torque-rate bound's reference and the
+    /// fallback's), e.g. when this controller takes over from another one of a gain schedule.
+    pub fn continue_from(&mut self, tau: [f64; NV]) {
+        self.last_tau = Some(tau);
     }
 
     /// Forgets the previous command (e.g. after a restart).

@@ -80,6 +80,8 @@ pub struct OscOp {
     oscs: Vec<Osc>,
     after_targets: Vec<u32>,
     active: usize,
+    /// The last torque sent: every controller of the schedule continues from it.
+    last_tau: Option<[f64; crate::NV]>,
     timeout_ns: u64,
     joint_state: Input<JointStateMsg>,
     setpoint: Input<EeSetpoint>,
@@ -140,6 +142,7 @@ impl Operator for OscOp {
             oscs,
             after_targets: p.schedule.iter().map(|s| s.after_target).collect(),
             active: 0,
+            last_tau: None,
             timeout_ns: (p.setpoint_timeout_ms * 1e6) as u64,
             joint_state: ports.joint_state,
             setpoint: ports.setpoint,
@@ -156,7 +159,12 @@ impl Operator for OscOp {
         let r = io.read(&self.setpoint).and_then(|s| fresh_reference(s.value, now_ns, self.timeout_ns));
         let reached = io.read(&self.task).map_or(0, |s| s.reached_ns.iter().filter(|r| r.is_some()).count() as u32);
         self.active = scheduled(&self.after_targets, reached);
-        let out = *self.oscs[self.active].tick(&state, r.as_ref());
+        let osc = &mut self.oscs[self.active];
+        if let Some(tau) = self.last_tau {
+            osc.continue_from(tau);
+        }
+        let out = *osc.tick(&state, r.as_ref());
+        self.last_tau = Some(out.tau);
         let tq = io.write(&self.torque);
         tq.stamp_ns = stamp;
         tq.tau = out.tau;

@@ -91,6 +91,13 @@ pub struct OscParams {
     /// Symmetric joint torque bounds `|u_i| <= limit_i`, N m; default the Franka limits
     /// [87, 87, 87, 87, 12, 12, 12]. They bound the total torque including gravity.
     pub torque_limit_nm: [f64; NV],
+    /// Largest change of each joint's torque from one tick to the next, N m, as a bound of the
+    /// QP; default 1 (the Franka's 1000 N m/s at 1 kHz); `null` for none (the paper's authors:
+    /// libfranka's rate limiter, like `franka_io`, then clamps each joint on its own, which
+    /// turns the commanded EE acceleration aside: measured in the throw to the third target,
+    /// where half the cycles were clamped and the EE drifted 3 cm sideways off its setpoint).
+    /// Inside the QP the limited change goes where the weighted tasks need it.
+    pub torque_step_limit_nm: Option<f64>,
     /// Reflected rotor inertia added to M's diagonal, kg m^2 (e.g.
     /// `palmflow_model::PANDA_REFLECTED_INERTIA`); default none (as the paper's authors).
     pub reflected_inertia_kg_m2: Option<[f64; NV]>,
@@ -111,6 +118,7 @@ impl Default for OscParams {
             ee_acceleration_limit_m_per_s2: 10.0,
             acceleration_regularization: 1e-7,
             torque_limit_nm: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
+            torque_step_limit_nm: Some(1.0),
             reflected_inertia_kg_m2: None,
             solver: SolverKind::Dense,
             dense_max_iterations: 50,
@@ -163,6 +171,9 @@ impl OscParams {
         check("ee_acceleration_limit_m_per_s2", a, a > 0.0, "finite and > 0")?;
         let r = self.acceleration_regularization;
         check("acceleration_regularization", r, r > 0.0, "finite and > 0")?;
+        if let Some(step) = self.torque_step_limit_nm {
+            check("torque_step_limit_nm", step, step > 0.0, "finite and > 0 (or null for none)")?;
+        }
         for &t in &self.torque_limit_nm {
             check("torque_limit_nm", t, t > 0.0, "finite and > 0")?;
         }

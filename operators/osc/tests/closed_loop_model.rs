@@ -203,3 +203,70 @@ fn clarabel_backend_holds_too() {
     let (_, _, max_err) = hold_run(Q_INIT, params, [0.0; 3], Vector3::zeros(), 2.0);
     assert!(max_err <= 1e-3, "clarabel backend steady-state error {max_err}");
 }
+
+/// The Franka's torque rate (1000 N m/s, 1 N m per tick) is a bound of the QP: a 5 cm step of
+/// the target, which asks for a torque jump of tens of N m, is met with changes of at most
+/// 1 N m per tick, and the EE still settles on the target. Without the bound the first tick
+/// jumps (and `franka_io` would clamp each joint on its own).
+#[test]
+fn the_torque_rate_bound_spreads_a_step_over_ticks_and_still_settles() {
+    let run = |step: Option<f64>| {
+        let params = OscParams { torque_step_limit_nm: step, ..OscParams::default() };
+        let mut osc = Osc::new(panda_with_disk(), params).unwrap();
+        let mut plant = AbaPlant::new(Q_INIT);
+        let p0 = plant.p_w_ee();
+        let target = [p0.x, p0.y + 0.05, p0.z];
+        // Held where it is for 0.1 s, then the target steps 5 cm along y.
+        let hold = EeTrajectory::constant(p0.into(), [0.0; 3], 0.0, 100.0).unwrap();
+        let traj = EeTrajectory::constant(target, [0.0; 3], 0.0, 100.0).unwrap();
+        let (mut prev, mut max_change) = (None::<[f64; NV]>, 0.0_f64);
+        for k in 0..2000 {
+            let r = if k < 100 { &hold } else { &traj };
+            let out = *osc.tick(&plant.state, Some(&at(r, k as f64 * DT_S)));
+            assert_eq!(out.status, OscStatus::Solved, "tick {k}");
+            if let Some(p) = prev {
+                for i in 0..NV {
+                    max_change = max_change.max((out.tau[i] - p[i]).abs());
+                }
+            }
+            prev = Some(out.tau);
+            plant.step(&out.tau, Vector3::zeros(), DT_S);
+        }
+        (max_change, (Vector3::from(target) - plant.p_w_ee()).norm())
+    };
+    let (bounded, err_bounded) = run(Some(1.0));
+    let (free, err_free) = run(None);
+    eprintln!(
+        "largest torque change per tick: {bounded:.3} N m bounded, {free:.1} N m free; errors {err_bounded:.2e} / {err_free:.2e} m"
+    );
+    assert!(bounded <= 1.0 + 1e-9, "bounded change {bounded} N m");
+    assert!(free > 5.0, "the step needs a jump: {free} N m (else the test shows nothing)");
+    assert!(err_bounded < 1e-3, "settles on the target: {err_bounded} m");
+}
+
+/// A controller taking over (a gain schedule's next one) continues from the torque sent last:
+/// its first command is within the rate bound of it, not a jump to its own idea of the torque.
+#[test]
+fn a_controller_taking_over_continues_from_the_last_torque() {
+    let mut a = Osc::new(panda_with_disk(), OscParams::default()).unwrap();
+    let stiff = OscParams {
+        position: palmflow_osc::TaskGains { kp_per_s2: [2000.0; 3], ..OscParams::default().position },
+        ..OscParams::default()
+    };
+    let (mut b, mut b_fresh) =
+        (Osc::new(panda_with_disk(), stiff.clone()).unwrap(), Osc::new(panda_with_disk(), stiff).unwrap());
+    let mut plant = AbaPlant::new(Q_INIT);
+    let p0 = plant.p_w_ee();
+    let traj = EeTrajectory::constant([p0.x + 0.03, p0.y, p0.z], [0.0; 3], 0.0, 100.0).unwrap();
+    let mut last = [0.0; NV];
+    for k in 0..50 {
+        last = a.tick(&plant.state, Some(&at(&traj, k as f64 * DT_S))).tau;
+        plant.step(&last, Vector3::zeros(), DT_S);
+    }
+    b.continue_from(last);
+    let r = at(&traj, 0.05);
+    let (taken_over, fresh) = (b.tick(&plant.state, Some(&r)).tau, b_fresh.tick(&plant.state, Some(&r)).tau);
+    let jump = |t: &[f64; NV]| (0..NV).map(|i| (t[i] - last[i]).abs()).fold(0.0, f64::max);
+    assert!(jump(&taken_over) <= 1.0 + 1e-9, "continues within the bound: {}", jump(&taken_over));
+    assert!(jump(&fresh) > 1.0, "a fresh controller would jump: {} (else the test shows nothing)", jump(&fresh));
+}
