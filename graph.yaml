@@ -90,13 +90,15 @@ operators:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
       # under the tray before the lift and hold it through the lift; from the second on (the
-      # place) the soft lateral gains again, so the force feed-forward can push the tray the last
+      # place) the soft gain again along x, so the force feed-forward can push the tray the last
       # centimetres onto the supports (with 200/20 the palm stops at C3's EE limit x = 0.6 and
-      # the tray 5-6 cm short of T3 in 7 of 20 sweep seeds; with 20/8.9 it ends 0.4-3.4 cm away
-      # in 20 of 20).
+      # the tray 5-6 cm short of T3 in 7 of 20 sweep seeds), and the authors' along y: with the
+      # soft y too the EE drifted 3-4 cm sideways in the throw and the tray landed up to 6 cm
+      # off T3 (the cycles without reset ended there after 1-3 cycles; with a stiff y 20 of 20
+      # cycles in 5 of 5 runs, and the sweep's trays end 0.4-1.9 cm from T3, was 1.3-4.2).
       schedule:
         - { after_target: 1, controller: {} }
-        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
+        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 200.0, 200.0], kd_per_s: [8.944, 20.0, 20.0], weight: [1.0, 1.0, 1.0] } } }
     inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint, task: task/status }
   report:
     # At the end: the run summary (operators.report of the run folder's summary.json, or of

@@ -72,11 +72,12 @@ operators:
       controller:
         position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] }
       # From the first target on, the authors' gains (lateral Kp 200, Kd 20) re-centre the palm
-      # under the tray before the lift; from the second on (the place) the soft lateral gains
-      # again, so the force feed-forward pushes the tray onto the supports (see graph.yaml).
+      # under the tray before the lift; from the second on (the place) the soft gain along x
+      # again, so the force feed-forward pushes the tray onto the supports, and the authors'
+      # along y (see graph.yaml).
       schedule:
         - { after_target: 1, controller: {} }
-        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 20.0, 200.0], kd_per_s: [8.944, 8.944, 20.0], weight: [1.0, 1.0, 1.0] } } }
+        - { after_target: 2, controller: { position: { kp_per_s2: [20.0, 200.0, 200.0], kd_per_s: [8.944, 20.0, 20.0], weight: [1.0, 1.0, 1.0] } } }
     inputs: { joint_state: franka/joint_state, setpoint: trajectory/setpoint, task: task/status }
   report:
     # At the end: the run summary (operators.report of the run folder's summary.json, or of
