@@ -10,6 +10,26 @@ use std::time::{Duration, Instant};
 
 use support::{free_port, root};
 
+/// The split pairs of these tests run one at a time: concurrent pairs on one host raced for
+/// ports (a pair's mpc listens on an ephemeral port, which can be the one `free_port` just
+/// handed another pair's robot), and the robot then ended at its start (seen once in CI).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Panics with `what` and the ended child's stderr if `child` has exited.
+fn assert_running(child: &mut Child, what: &str) {
+    if let Some(status) = child.try_wait().unwrap() {
+        let mut err = String::new();
+        if let Some(mut e) = child.stderr.take() {
+            let _ = std::io::Read::read_to_string(&mut e, &mut err);
+        }
+        panic!("{what}: it exited ({status}): {err}");
+    }
+}
+
 fn launch(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_palmflow"))
         .args(["launch", "graphs/two_machines.yaml", "--no-run-dir"])
@@ -22,12 +42,13 @@ fn launch(args: &[&str]) -> Child {
 }
 
 fn mpc_lost_ends_the_robot(signal: &str) {
+    let _serial = serial();
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut robot = launch(&["--machine", "robot", "--listen", &endpoint]);
     let mut mpc = launch(&["--machine", "mpc", "--connect", &endpoint]);
     // Let the run get going (the first targets take about 1 s of sim time).
     std::thread::sleep(Duration::from_millis(2500));
-    assert!(robot.try_wait().unwrap().is_none(), "the robot ended before the fault");
+    assert_running(&mut robot, "the robot ended before the fault");
     let ok = Command::new("kill").args([signal, &mpc.id().to_string()]).status().unwrap().success();
     assert!(ok, "kill {signal} failed");
     let t = Instant::now();
@@ -72,6 +93,7 @@ fn sigterm_of_mpc_ends_the_lockstep_robot_with_an_error() {
 /// first pair runs on.
 #[test]
 fn a_second_mpc_is_refused() {
+    let _serial = serial();
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut robot = launch(&["--machine", "robot", "--listen", &endpoint]);
     let mut mpc = launch(&["--machine", "mpc", "--connect", &endpoint]);
@@ -94,7 +116,8 @@ fn a_second_mpc_is_refused() {
         "the refusal names the operator and machine: {err}"
     );
     assert!(refused_after < Duration::from_secs(10), "refused only after {refused_after:?}");
-    assert!(robot.try_wait().unwrap().is_none() && mpc.try_wait().unwrap().is_none(), "the first pair runs on");
+    assert_running(&mut robot, "the first pair runs on (robot)");
+    assert_running(&mut mpc, "the first pair runs on (mpc)");
     let _ = robot.kill();
     let _ = mpc.kill();
     let _ = robot.wait();
