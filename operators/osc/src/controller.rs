@@ -156,12 +156,8 @@ impl Osc {
         let ee = model.frame(&params.ee_frame)?;
         let data = Data::new(&model);
         let mut qp = OscQp { force_enabled: params.force.enabled, ..OscQp::default() };
-        for i in 0..NV {
-            qp.u_max[i] = params.torque_limit_nm[i];
-            qp.u_min[i] = -params.torque_limit_nm[i];
-        }
         qp.w_lambda = params.force.weight.into();
-        Ok(Self {
+        let mut osc = Self {
             data,
             ee,
             j_ee: Matrix6xX::zeros(NV),
@@ -173,7 +169,9 @@ impl Osc {
             out: OscOutput::default(),
             model,
             params,
-        })
+        };
+        osc.set_torque_bounds();
+        Ok(osc)
     }
 
     /// The parameters in use.
@@ -322,8 +320,8 @@ impl Osc {
         d.lambda_des = self.qp.lambda_des.into();
     }
 
-    /// This tick's torque box: the joint limits, within `torque_step_limit_nm` of the previous
-    /// command (none before the first).
+    /// This tick's torque box (and, before the first tick, the fallback's): the joint limits,
+    /// within `torque_step_limit_nm` of the previous command (none before the first).
     fn set_torque_bounds(&mut self) {
         for i in 0..NV {
             let lim = self.params.torque_limit_nm[i];

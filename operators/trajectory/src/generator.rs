@@ -258,12 +258,13 @@ impl TrajectoryGenerator {
         &self.traj
     }
 
-    /// Takes a new plan at time `t_now_s`. The new trajectory starts from the current command
-    /// (position, velocity, force) so the switch is continuous; plan knots less than `min_knot_lead_s` after `t_now_s`
+    /// Takes a new plan at time `t_now_s`. With `start: command` the new trajectory starts from
+    /// the current command (position, velocity, force) so the switch is continuous; plan knots less than `min_knot_lead_s` after `t_now_s`
     /// are dropped. A plan is checked at the door: its shape, finite values, its age both ways
     /// (from the future, or already older than `max_plan_age_s`), newer than the plan being
-    /// followed, every knot's force within `max_force_n` and EE position within `ee_box`. A bad
-    /// plan is rejected and counted by reason; the previous trajectory stays.
+    /// followed, every knot's force within `max_force_n` and EE position within `ee_box`. With
+    /// `start: plan` the trajectory is the plan's knots as they are. A bad plan is rejected and
+    /// counted by reason; the previous trajectory stays.
     pub fn on_plan(&mut self, plan: &PlanView<'_>, t_now_s: f64) -> Result<(), PlanError> {
         if let Err(e) = check_plan(plan).and_then(|()| self.check_admission(plan, t_now_s)) {
             self.rejected[e.kind()] += 1;
@@ -271,7 +272,8 @@ impl TrajectoryGenerator {
             return Err(e);
         }
         self.plans_accepted += 1;
-        let current = self.has_command().then(|| self.traj.evaluate(t_now_s));
+        let current =
+            (self.params.start == PlanStart::Command && self.has_command()).then(|| self.traj.evaluate(t_now_s));
         self.traj.clear();
         self.traj.interpolation = self.params.interpolation;
         self.plan_t0_s = plan.t0_s;
