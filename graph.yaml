@@ -1,6 +1,7 @@
 # Tray retrieval (Yang & Posa, section VII): slide the tray off the supports onto the palm, lift
 # it, slide it back. Simulated, one machine, deterministic (lockstep clock: the simulator owns
-# time; C3's and the camera pipeline's computation delays are modelled in sim time).
+# time; C3's and the pose detection's computation delays are modelled in sim time, the camera's
+# delivery delay is the simulator's in either clock).
 #
 #   sim --image (30 Hz)--> pose --tray_pose--> state --lcs_state--> c3 --plan--> trajectory --> osc
 #                                        \--> task --target--> c3;  task --status--> osc (gain schedule), sim (stop)
@@ -22,11 +23,13 @@ operators:
     kind: sim
     # Camera at 30 Hz (the sweep through this graph holds the tray in 2 of 10 runs at 30 Hz, 0 of
     # 10 at 10 Hz; the tray estimate's error p50 drops from 13.7 to 5.5 mm).
-    params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0 } }
+    params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0, latency_s: 0.03 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     kind: pose_estimation
-    params: { latency_ms: 50 }
+    # The pose's detection modelled as 20 ms (its p99 here; the camera delivers each frame
+    # 30 ms after capture, sim.camera.latency_s: 50 ms from capture to pose, in either clock).
+    params: { latency_ms: 20 }
     inputs: { image: sim/image }
   state:
     kind: state_estimation

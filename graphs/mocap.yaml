@@ -1,6 +1,6 @@
 # The tray retrieval of ../graph.yaml with motion capture instead of the camera: the simulator
 # publishes the true tray pose at 10 Hz on `mocap` (as the paper's hardware did), and
-# pose_estimation gates it (non-finite, jumps) with a modelled 50 ms latency. Only the `sim` and
+# pose_estimation gates it (non-finite, jumps); each pose arrives 50 ms late. Only the `sim` and
 # `pose` blocks differ from ../graph.yaml.
 #
 # Run:  cargo run --release -- launch graphs/mocap.yaml
@@ -14,11 +14,11 @@ loops:
 operators:
   sim:
     kind: sim
-    params: { scene: ../models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0 } }
+    params: { scene: ../models/scenes/tray_supports.yaml, camera_enabled: false, mocap: { enabled: true, rate_hz: 10.0, latency_s: 0.05 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     kind: pose_estimation
-    params: { latency_ms: 50 }
+    params: { latency_ms: 1 }   # gating only; the mocap system's 50 ms is the sim's (mocap.latency_s)
     inputs: { mocap: sim/mocap }
   state:
     kind: state_estimation

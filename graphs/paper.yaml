@@ -19,11 +19,11 @@ loops:
 operators:
   sim:
     kind: sim
-    params: { scene: ../models/scenes/tray_supports.yaml, camera: { rate_hz: 10.0 } }
+    params: { scene: ../models/scenes/tray_supports.yaml, camera: { rate_hz: 10.0, latency_s: 0.03 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
     kind: pose_estimation
-    params: { latency_ms: 50 }
+    params: { latency_ms: 20 }   # + the camera's 30 ms (sim.camera.latency_s): 50 ms late
     inputs: { image: sim/image }
   state:
     kind: state_estimation

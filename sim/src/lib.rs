@@ -61,6 +61,7 @@ pub mod camera;
 pub mod error;
 pub mod geometry;
 pub mod manifold;
+pub mod mocap;
 #[cfg(feature = "operator")]
 pub mod operator;
 pub mod push;

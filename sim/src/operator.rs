@@ -16,6 +16,7 @@
 use std::time::Duration;
 
 use crate::camera::{CameraParams, CameraRig};
+use crate::mocap::{Mocap, MocapParams};
 use crate::push::{Push, PushTrigger};
 use crate::scene::{Payload, TrayEdit};
 use crate::{NV, Sim};
@@ -24,22 +25,6 @@ use palmflow_messages::{
     Image, JointState, JointTorque, SIM_MAX_CONTACTS, SimContact, SimGroundTruth, TaskStatus, TrayPose,
 };
 use serde::{Deserialize, Serialize};
-
-/// Motion-capture output: the true tray pose at a rate (the paper's hardware: 10 Hz).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MocapParams {
-    /// Publish poses on `mocap`. Default false (the camera is used).
-    pub enabled: bool,
-    /// Rate, Hz. Default 10.
-    pub rate_hz: f64,
-}
-
-impl Default for MocapParams {
-    fn default() -> Self {
-        Self { enabled: false, rate_hz: 10.0 }
-    }
-}
 
 /// Parameters of the `sim` operator.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -120,6 +105,7 @@ impl Params for SimOpParams {
             check.require(false, "camera", &e.to_string(), "(see message)");
         }
         check.in_range("mocap.rate_hz", self.mocap.rate_hz, 0.1, 1000.0);
+        check.in_range("mocap.latency_s", self.mocap.latency_s, 0.0, 1.0);
         for (axis, o) in ["x", "y", "z"].iter().zip(self.tray_offset_m) {
             check.in_range(&format!("tray_offset_m.{axis}"), o, -0.1, 0.1);
         }
@@ -175,8 +161,7 @@ pub struct SimOp {
     sim: Sim,
     tau: [f64; NV],
     camera: Option<CameraRig>,
-    mocap_period_ns: Option<u64>,
-    next_mocap_ns: u64,
+    mocap_source: Option<Mocap>,
     pushes: Vec<PushRun>,
     tray: usize,
     torque: Input<JointTorque>,
@@ -253,8 +238,7 @@ impl Operator for SimOp {
             sim,
             tau,
             camera,
-            mocap_period_ns: p.mocap.enabled.then(|| (1e9 / p.mocap.rate_hz).round() as u64),
-            next_mocap_ns: 0,
+            mocap_source: p.mocap.enabled.then(|| Mocap::new(&p.mocap)),
             pushes,
             tray,
             torque: ports.torque,
@@ -342,14 +326,11 @@ impl Operator for SimOp {
         }
         gt.n_contacts = n as u32;
 
-        if let Some(period) = self.mocap_period_ns
-            && now_ns >= self.next_mocap_ns
-        {
-            self.next_mocap_ns = now_ns + period;
+        if let Some(sample) = self.mocap_source.as_mut().and_then(|m| m.tick(now_ns, p_tray, q_wxyz)) {
             let m = io.write(&self.mocap);
-            m.stamp_ns = now_ns;
-            m.p = p_tray;
-            m.q_wxyz = q_wxyz;
+            m.stamp_ns = sample.stamp_ns;
+            m.p = sample.p;
+            m.q_wxyz = sample.q_wxyz;
             m.valid = true;
         }
         if let Some(cam) = &mut self.camera {

@@ -1,5 +1,6 @@
-//! The camera rig renders the same frames on its own thread (realtime) as inline (lockstep), and
-//! drops a frame captured while the previous one is still being rendered.
+//! The camera rig renders the same frames on its own thread (realtime) as inline (lockstep),
+//! delivers each its latency after the capture in both (a pipelined delay: every frame comes),
+//! and drops a frame captured while the previous one is still being rendered.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use palmflow_sim::camera::{CameraParams, CameraRig};
@@ -13,7 +14,7 @@ fn poses(k: u64) -> (Isometry3<f64>, Isometry3<f64>) {
 
 #[test]
 fn threaded_frames_equal_the_inline_ones_and_come_within_a_frame_period() {
-    let params = CameraParams { rate_hz: 30.0, ..Default::default() };
+    let params = CameraParams { rate_hz: 30.0, latency_s: 0.0, ..Default::default() };
     let mut inline = CameraRig::new(&params, false).unwrap();
     let mut threaded = CameraRig::new(&params, true).unwrap();
     let mut expected = Vec::new();
@@ -65,4 +66,37 @@ fn a_frame_captured_while_the_previous_renders_is_dropped_and_counted() {
         "{delivered} delivered, {} dropped",
         rig.dropped()
     );
+}
+
+#[test]
+fn every_frame_is_delivered_its_latency_after_capture_in_both_clocks() {
+    // 30 Hz with a 50 ms delivery delay: more than a frame period, so two frames are on their
+    // way at times; none may be lost to the delay.
+    let params = CameraParams { rate_hz: 30.0, latency_s: 0.05, ..Default::default() };
+    for threaded in [false, true] {
+        let mut rig = CameraRig::new(&params, threaded).unwrap();
+        let mut got = Vec::new();
+        for k in 0..600u64 {
+            let t = k * 1_000_000;
+            let (tray, ee) = poses(k);
+            if let Some(f) = rig.tick(t, &tray, &ee).unwrap() {
+                got.push((f.index, f.capture_ns, t));
+            }
+            if threaded {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        // Frames 0..=16 are captured at 0, 34, ..., 534 ms (the first 1 ms tick at or after
+        // k / 30 s) and due by 584 ms.
+        let indices: Vec<u64> = got.iter().map(|g| g.0).collect();
+        assert_eq!(rig.dropped(), 0, "threaded {threaded}");
+        assert_eq!(&indices[..17], &(0..17).collect::<Vec<_>>()[..], "threaded {threaded}: every frame, in order");
+        for (index, capture_ns, delivered_ns) in &got {
+            let late_ms = (delivered_ns - capture_ns) as f64 * 1e-6;
+            assert!(late_ms >= 50.0, "threaded {threaded}: frame {index} delivered {late_ms} ms after capture");
+            if !threaded {
+                assert_eq!(late_ms, 50.0, "lockstep: frame {index} exactly its latency late");
+            }
+        }
+    }
 }

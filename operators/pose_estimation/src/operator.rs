@@ -12,9 +12,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PoseOpParams {
-    /// Modelled delay from capture to the published pose (transfer + detection), ms: in
-    /// `clock: lockstep` the pose of an image captured at `t` is published at `t + latency_ms`.
-    /// Default 50 (with the camera's 10 Hz, like the paper's motion capture).
+    /// Modelled time of one detection, ms: in `clock: lockstep` the pose of an image (or mocap
+    /// pose) that arrives at `t` is published at `t + latency_ms`, and an input arriving while
+    /// it is busy waits (only the newest is kept). The camera's own capture-to-delivery delay is
+    /// the simulator's (`sim.camera.latency_s`), in both clocks; in realtime the detection takes
+    /// what it takes. Default 20 (detection + pose of a 640 x 480 frame on the README's 2-core
+    /// VM: 13 ms median, 20 ms p99), within the camera's 33 ms frame period, so no frame waits.
     pub latency_ms: f64,
     /// Camera model, tag layout and gating (must match the camera that took the images).
     pub estimator: PoseEstimatorParams,
@@ -22,7 +25,7 @@ pub struct PoseOpParams {
 
 impl Default for PoseOpParams {
     fn default() -> Self {
-        Self { latency_ms: 50.0, estimator: PoseEstimatorParams::default() }
+        Self { latency_ms: 20.0, estimator: PoseEstimatorParams::default() }
     }
 }
 

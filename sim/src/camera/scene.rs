@@ -31,7 +31,9 @@ pub struct CameraParams {
     pub look_at_m: [f64; 3],
     /// Frame rate, Hz. Default 10 (the paper's motion capture rate).
     pub rate_hz: f64,
-    /// Delay from capture to delivery of a frame, s. Default 0.03.
+    /// Delay from capture to delivery of a frame (exposure, readout, transfer), s, in either
+    /// clock; frames keep coming at the frame rate meanwhile. Default 0.03 (a machine-vision
+    /// camera at 30 Hz delivers about a frame period after the exposure starts).
     pub latency_s: f64,
     /// Standard deviation of additive Gaussian pixel noise, gray levels (0-255). Default 2.
     pub noise_std: f64,
