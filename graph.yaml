@@ -21,8 +21,9 @@ loops:
 operators:
   sim:
     kind: sim
-    # Camera at 30 Hz (the sweep through this graph holds the tray in 2 of 10 runs at 30 Hz, 0 of
-    # 10 at 10 Hz; the tray estimate's error p50 drops from 13.7 to 5.5 mm).
+    # Camera at 30 Hz (at the paper's 10 Hz the sweep, seeds 1-10, is 10/10 too, no retry, the
+    # place at 5.66 s median against 5.22 s; the estimate's error p50 / p99 11.4 / 68 mm against
+    # 2.3 / 24.9 mm).
     params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0, latency_s: 0.03 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
@@ -35,11 +36,11 @@ operators:
     kind: state_estimation
     loop: control
     # The constant-velocity tray filter (the default), not the contact-aware one (slides /
-    # rests / sticks to the palm, fused with the EE's 1 kHz motion; estimate error p50 1.0 mm,
-    # p99 20 mm here against 3.4 / 31.6 mm): with an accurate tray state the first drag truly stops ~5.6 cm
-    # short of T1 and every run needs the palm gate's retry (contact-aware 14/20, perfect state
-    # 20/20, all retried, median 8.9 s); this filter's overshoot declares T1 early and the lift
-    # still succeeds (19/20, 1 retry). See README, "The tray estimate".
+    # rests / sticks to the palm, fused with the EE's 1 kHz motion; sweep error medians p50 2.0,
+    # p99 18.5 mm against 2.3 / 24.9 mm): with an accurate tray state the first drag truly stops
+    # short of T1 and the palm gate retries it (contact-aware 4/20; perfect state 10/10, all
+    # retried, median 7.7 s); this filter's lead over the decelerating tray declares T1 early and
+    # the lift still succeeds (20/20, 1 retry, 5.2 s). See README, "The tray estimate".
     # `tray_source: ground_truth` (e.g. --set state.tray_source=ground_truth) feeds the true
     # tray state from `truth` instead: an oracle for experiments, never on hardware.
     params: { tray_filter: { model: constant_velocity } }
