@@ -2,8 +2,8 @@
 # C3Params), used by graph.yaml. This is params/c3_tray.yaml (the paper's Table III, kept
 # verbatim there and pinned by palmflow-c3's tests) with the C3+ projection instead of the exact
 # MIQP, the tray velocity kept in C3's initial state, and the two deviations marked below. With it
-# the task declares all three targets in 20 of 20 seeded runs; by ground truth the place is
-# completed in 1 of 20 (README, Experiments).
+# graph.yaml truly completes the task in 20 of 20 sweep seeds and 20 of 20 held out (README,
+# Experiments).
 # Source of the rest: paper Table III ("Full C3 parameters used across all tray retrieval experiments"),
 # completed from c3-dairlib-notes.md 3.3 where the table is silent:
 #  - G and U velocity entries are 10x smaller than the position entries (0.01), as in the authors' YAML;
