@@ -6,6 +6,8 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use crate::camera::FrameClock;
+
 /// Motion-capture output: the true tray pose at a rate (the paper's hardware: 10 Hz).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -28,43 +30,38 @@ impl Default for MocapParams {
 /// A motion-capture pose: the instant it shows (its stamp) and the pose then.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MocapSample {
+    /// The instant the pose shows, ns of graph time.
     pub stamp_ns: u64,
+    /// Tray position in the world, m.
     pub p: [f64; 3],
+    /// Tray orientation in the world (w, x, y, z).
     pub q_wxyz: [f64; 4],
 }
 
 /// Samples the pose at the rate and hands each sample back once its latency has passed.
 pub struct Mocap {
-    period_ns: u64,
-    latency_ns: u64,
-    next_ns: u64,
-    /// Samples taken and not yet delivered, oldest first; its capacity holds the whole latency,
-    /// so a tick never allocates.
-    pending: VecDeque<MocapSample>,
+    clock: FrameClock,
+    /// Samples taken and not yet delivered, oldest first, with their delivery times; its
+    /// capacity holds the whole latency, so a tick never allocates.
+    pending: VecDeque<(u64, MocapSample)>,
 }
 
 impl Mocap {
     /// `rate_hz` > 0 and `latency_s` >= 0 (the operator's parameter check enforces both).
     pub fn new(params: &MocapParams) -> Mocap {
-        let period_ns = ((1e9 / params.rate_hz).round() as u64).max(1);
-        let latency_ns = (params.latency_s * 1e9).round() as u64;
-        let capacity = latency_ns.div_ceil(period_ns) as usize + 2;
-        Mocap { period_ns, latency_ns, next_ns: 0, pending: VecDeque::with_capacity(capacity) }
+        let clock = FrameClock::new(params.rate_hz, params.latency_s);
+        let pending = VecDeque::with_capacity(clock.max_in_transit() + 1);
+        Mocap { clock, pending }
     }
 
     /// Call once per simulation tick at `now_ns` with the true pose of that instant: samples it
     /// when a sample is due, and returns the oldest sample whose delivery time has come.
     pub fn tick(&mut self, now_ns: u64, p: [f64; 3], q_wxyz: [f64; 4]) -> Option<MocapSample> {
-        if now_ns >= self.next_ns {
-            // on the rate's grid (no drift with a tick that does not divide the period)
-            self.next_ns += self.period_ns;
-            if self.next_ns <= now_ns {
-                self.next_ns = now_ns + self.period_ns;
-            }
-            self.pending.push_back(MocapSample { stamp_ns: now_ns, p, q_wxyz });
+        if let Some(f) = self.clock.poll(now_ns) {
+            self.pending.push_back((f.deliver_ns, MocapSample { stamp_ns: f.capture_ns, p, q_wxyz }));
         }
-        let due = self.pending.front().is_some_and(|s| s.stamp_ns + self.latency_ns <= now_ns);
-        if due { self.pending.pop_front() } else { None }
+        let due = self.pending.front().is_some_and(|(deliver_ns, _)| *deliver_ns <= now_ns);
+        if due { self.pending.pop_front().map(|(_, s)| s) } else { None }
     }
 }
 

@@ -80,3 +80,40 @@ fn scheduling_a_reserved_wrench_and_stepping_allocate_nothing() {
     assert_eq!(sim.wrenches().len(), 4, "the scene's perturbation and three pushes");
     assert_eq!(after - before, 0, "scheduling or stepping allocated {} times", after - before);
 }
+
+#[test]
+fn the_camera_rig_allocates_nothing_per_tick_with_frames_on_their_way() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use palmflow_sim::camera::{CameraParams, CameraRig};
+    // 30 Hz with a 50 ms delivery delay: two frames on their way at times, each rendered,
+    // queued, delivered and its buffer returned to the pool.
+    let params = CameraParams { rate_hz: 30.0, latency_s: 0.05, ..Default::default() };
+    for threaded in [false, true] {
+        let mut rig = CameraRig::new(&params, threaded).unwrap();
+        let ee = Isometry3::from_parts(Translation3::new(0.55, 0.0, 0.45), UnitQuaternion::identity());
+        let mut delivered = 0;
+        let mut run = |rig: &mut CameraRig, ticks: std::ops::Range<u64>| {
+            for k in ticks {
+                let tray = Isometry3::from_parts(
+                    Translation3::new(0.7 - k as f64 * 1e-5, 0.0, 0.485),
+                    UnitQuaternion::identity(),
+                );
+                if rig.tick(k * 1_000_000, &tray, &ee).unwrap().is_some() {
+                    delivered += 1;
+                }
+                if threaded {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+        };
+        run(&mut rig, 0..200);
+        let before = allocations();
+        run(&mut rig, 200..800);
+        let after = allocations();
+        // frames 0..=22 are captured by 734 ms and due by 784 ms (threaded: rendered in time, or
+        // nearly all of them)
+        assert!(delivered == 23 || threaded && delivered >= 20, "threaded {threaded}: {delivered} frames delivered");
+        assert_eq!(rig.dropped(), 0, "threaded {threaded}");
+        assert_eq!(after - before, 0, "threaded {threaded}: the rig allocated {} times", after - before);
+    }
+}

@@ -1,8 +1,9 @@
-//! When the camera captures and when a frame is delivered.
+//! When a simulated sensor samples and when a sample is delivered: on its rate's grid, each
+//! sample a fixed latency after it was taken. The camera's clock, also the motion capture's
+//! (`crate::mocap`); it stays in this folder because the pose estimator's tests compile the
+//! camera module on its own.
 
-use super::scene::CameraParams;
-
-/// A frame to capture now: its index, its capture time (the image's stamp) and the time at which
+/// A frame (sample) to capture now: its index, its capture time (the image's stamp) and the time at which
 /// it is to be delivered (`capture_ns + latency`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CapturedFrame {
@@ -25,9 +26,16 @@ pub struct FrameClock {
 }
 
 impl FrameClock {
-    /// Period and latency from the camera parameters.
-    pub fn new(params: &CameraParams) -> Self {
-        Self { period_ns: params.period_ns().max(1), latency_ns: params.latency_ns(), next_index: 0 }
+    /// A clock at `rate_hz` (> 0) whose samples are delivered `latency_s` (>= 0) after capture.
+    pub fn new(rate_hz: f64, latency_s: f64) -> Self {
+        let period_ns = ((1e9 / rate_hz).round() as u64).max(1);
+        Self { period_ns, latency_ns: (latency_s * 1e9).round() as u64, next_index: 0 }
+    }
+
+    /// The most samples captured and not yet delivered at any tick (those within one latency,
+    /// plus the one captured at the tick), for buffers sized once.
+    pub fn max_in_transit(&self) -> usize {
+        self.latency_ns.div_ceil(self.period_ns) as usize + 1
     }
 
     /// Call once per simulation tick with the tick's time; `Some` when a frame is due.
@@ -51,8 +59,7 @@ mod tests {
 
     #[test]
     fn ten_hz_at_one_khz_every_hundredth_tick() {
-        let params = CameraParams { rate_hz: 10.0, latency_s: 0.03, ..Default::default() };
-        let mut clock = FrameClock::new(&params);
+        let mut clock = FrameClock::new(10.0, 0.03);
         let frames: Vec<_> = (0..1000u64).filter_map(|k| clock.poll(k * 1_000_000)).collect();
         assert_eq!(frames.len(), 10);
         for (i, f) in frames.iter().enumerate() {

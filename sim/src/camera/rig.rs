@@ -48,8 +48,9 @@ enum Renderer {
 
 /// The camera of the simulator: frame clock, renderer and the frames on their way.
 ///
-/// Every image buffer is made at construction: one being rendered, the ones waiting for their
-/// delivery time (at most `latency / period + 1`), and the one shown for a tick.
+/// Every image buffer is made at construction: those on their way (being rendered or waiting
+/// for their delivery time, at most [`FrameClock::max_in_transit`]), the one shown for a tick,
+/// and one spare.
 pub struct CameraRig {
     clock: FrameClock,
     renderer: Renderer,
@@ -70,9 +71,8 @@ impl CameraRig {
     /// A camera that renders in the caller's thread (`threaded` false) or on its own thread.
     pub fn new(params: &CameraParams, threaded: bool) -> Result<CameraRig, CameraError> {
         let mut camera = Camera::new(params.clone(), SceneParams::default())?;
-        let clock = FrameClock::new(params);
-        let in_transit = params.latency_ns().div_ceil(params.period_ns().max(1)) as usize + 1;
-        let buffers = in_transit + 2;
+        let clock = FrameClock::new(params.rate_hz, params.latency_s);
+        let buffers = clock.max_in_transit() + 2;
         let pool: Vec<MonoImage> = (0..buffers).map(|_| camera.new_image()).collect();
         let renderer = if threaded {
             let (jobs, rx) = sync_channel::<Job>(1);

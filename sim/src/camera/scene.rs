@@ -157,16 +157,6 @@ impl CameraParams {
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::new(self.fx_px, 0.0, self.cx_px, 0.0, self.fy_px, self.cy_px, 0.0, 0.0, 1.0)
     }
-
-    /// Frame period, ns (`1e9 / rate_hz`, rounded).
-    pub fn period_ns(&self) -> u64 {
-        (1e9 / self.rate_hz).round() as u64
-    }
-
-    /// Capture-to-delivery latency, ns.
-    pub fn latency_ns(&self) -> u64 {
-        (self.latency_s * 1e9).round() as u64
-    }
 }
 
 /// Camera pose looking from `position` at `target`, image x axis horizontal, y axis pointing
