@@ -1,6 +1,6 @@
 //! Faults in real time, between real processes (graphs/two_machines.yaml, `--clock realtime`):
 //! plans from a rogue publisher, MPC killed and restarted, link cuts, network delay, a slow
-//! subscriber. Each test asserts the outcome (ground truth where the task should complete), the
+//! subscriber, a camera that goes dark. Each test asserts the outcome (ground truth where the task should complete), the
 //! 1 kHz loop's deadline and longest cycle, and the counters in the robot's summary. Where the
 //! task should complete, a run whose task fails by ground truth (and only by it: every fault
 //! assertion holds) is run once more ([`support::twice_if_the_task_fails`]); the task's own
@@ -131,6 +131,35 @@ fn a_rogue_publisher_beside_the_mpc_is_refused() {
         check_loop(&s, 0.005, MAX_CYCLE_MS);
         verdict(status.success(), &log, &s)
     });
+}
+
+/// The camera goes dark at 1 s of a real-time run (`sim.sensors_stop_s`: no more images, so
+/// no tray pose): the robot's task stops the run with `TrayNotSeen` once no pose has been
+/// accepted for its `max_tray_age_s` (0.5 s), instead of acting for the rest of the run on an
+/// extrapolated tray; the launch fails naming the outcome, and the 1 kHz loop kept its deadline
+/// to the end.
+#[test]
+fn a_camera_that_goes_dark_stops_the_task_in_real_time() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tmp("camera-dark");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let (rf, mf) = (dir.join("robot.json"), dir.join("mpc.json"));
+    let dark = ["--set", "sim.sensors_stop_s=1.0"];
+    let robot = Watched::new(launch_split(None, "robot", &rf, &[&["--listen", endpoint.as_str()][..], &dark].concat()));
+    let mpc = Watched::new(launch_split(None, "mpc", &mf, &["--connect", &endpoint]));
+    let (status, log) = robot.finish(Duration::from_secs(90));
+    let _ = mpc.finish(Duration::from_secs(30));
+    let s = summary_of(&rf, &log);
+    let r = &s["operators"]["report"];
+    println!("camera dark at 1.0 s: {log}");
+    assert!(!status.success(), "a run stopped by the fault fails: {log}");
+    assert_eq!(r["outcome"], "TrayNotSeen", "{r}");
+    let t = r["sim_time_s"].as_f64().unwrap();
+    // The last frame captured at most 1/30 s before 1.0 s (of the process's run, which starts
+    // some ms before the report's clock) reaches the estimator 50 ms later; 0.5 s after that
+    // capture the task stops, and the run ends within a few ms.
+    assert!(t > 1.35 && t < 1.7, "stopped at {t:.3} s: {r}");
+    check_loop(&s, 0.005, MAX_CYCLE_MS);
 }
 
 /// MPC killed (SIGKILL) early in the run and started again after the lease: the loop holds

@@ -103,7 +103,7 @@ fn type_mismatch() {
         "type_mismatch.yaml",
         &[(
             "state: |plant/joint_state",
-            &["type mismatch", "`plant/joint_state` (palmflow/JointState/1)", "`ctrl.state` (palmflow/LcsState/1)"],
+            &["type mismatch", "`plant/joint_state` (palmflow/JointState/1)", "`ctrl.state` (palmflow/LcsState/2)"],
         )],
         1,
     );
@@ -113,7 +113,7 @@ fn type_mismatch() {
 fn required_input_without_producer() {
     expect(
         "no_producer.yaml",
-        &[("|inputs: {}", &["`ctrl`", "required input `state`", "palmflow/LcsState/1", "no producer"])],
+        &[("|inputs: {}", &["`ctrl`", "required input `state`", "palmflow/LcsState/2", "no producer"])],
         1,
     );
 }

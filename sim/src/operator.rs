@@ -63,6 +63,10 @@ pub struct SimOpParams {
     /// reached, pushes the tray frame origin with `force_n` [N, world] for `duration_s` (rounded
     /// to whole substeps), so its impulse is `force_n * duration_s`. Default none.
     pub pushes: Vec<Push>,
+    /// Fault injection: the camera and the motion capture deliver nothing from this sim time on,
+    /// s (as an unplugged camera, or a tag turned out of view), so the stack's handling of a
+    /// lost tray pose can be tested. Default none.
+    pub sensors_stop_s: Option<f64>,
 }
 
 impl SimOpParams {
@@ -95,6 +99,7 @@ impl Default for SimOpParams {
             tray_yaw_deg: 0.0,
             payloads: Vec::new(),
             pushes: Vec::new(),
+            sensors_stop_s: None,
         }
     }
 }
@@ -119,6 +124,9 @@ impl Params for SimOpParams {
             );
         }
         check.in_range("tray_yaw_deg", self.tray_yaw_deg, -180.0, 180.0);
+        if let Some(t) = self.sensors_stop_s {
+            check.in_range("sensors_stop_s", t, 0.0, 1.0e6);
+        }
         for (i, p) in self.payloads.iter().enumerate() {
             if let Err(e) = p.mass_properties() {
                 let field = format!("payloads[{i}] ({}).{}", p.name, e.field);
@@ -163,6 +171,8 @@ pub struct SimOp {
     camera: Option<CameraRig>,
     mocap_source: Option<Mocap>,
     pushes: Vec<PushRun>,
+    /// From when the sensors deliver nothing (`sensors_stop_s`), s from the run's start.
+    sensors_stop_s: f64,
     tray: usize,
     torque: Input<JointTorque>,
     task: Input<TaskStatus>,
@@ -240,6 +250,7 @@ impl Operator for SimOp {
             camera,
             mocap_source: p.mocap.enabled.then(|| Mocap::new(&p.mocap)),
             pushes,
+            sensors_stop_s: p.sensors_stop_s.unwrap_or(f64::INFINITY),
             tray,
             torque: ports.torque,
             task,
@@ -326,7 +337,10 @@ impl Operator for SimOp {
         }
         gt.n_contacts = n as u32;
 
-        if let Some(sample) = self.mocap_source.as_mut().and_then(|m| m.tick(now_ns, p_tray, q_wxyz)) {
+        let sensing = io.secs(now_ns) < self.sensors_stop_s;
+        if let Some(sample) = self.mocap_source.as_mut().and_then(|m| m.tick(now_ns, p_tray, q_wxyz))
+            && sensing
+        {
             let m = io.write(&self.mocap);
             m.stamp_ns = sample.stamp_ns;
             m.p = sample.p;
@@ -336,7 +350,7 @@ impl Operator for SimOp {
         if let Some(cam) = &mut self.camera {
             let x_w_ee = self.sim.ee_pose().unwrap_or_else(nalgebra::Isometry3::identity);
             let frame = cam.tick(now_ns, &x_w_tray, &x_w_ee).map_err(|e| io.error(format!("camera: {e}")))?;
-            if let Some(frame) = frame {
+            if let Some(frame) = frame.filter(|_| sensing) {
                 let out = io.write(&self.image);
                 out.stamp_ns = frame.capture_ns;
                 out.width = frame.image.width;

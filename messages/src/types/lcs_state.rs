@@ -95,8 +95,12 @@ pub struct LcsState {
     pub seq: u64,
     /// The 19-dimensional state.
     pub x: [f64; LCS_STATE_DIM],
+    /// Age of the tray part of `x` at `stamp_ns`: time since the capture of the last tray pose
+    /// the estimator accepted, s (0 for an oracle's state). The task stops a run whose tray has
+    /// not been seen for its `max_tray_age_s`; between poses the tray is extrapolated.
+    pub tray_age_s: f64,
 }
-impl_message!(LcsState, "palmflow/LcsState/1", seq);
+impl_message!(LcsState, "palmflow/LcsState/2", seq);
 
 #[cfg(test)]
 mod tests {

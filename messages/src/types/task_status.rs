@@ -58,5 +58,9 @@ pub enum TaskOutcome {
     /// The EE left the task's EE workspace box (the planner's box grown by a margin): the run
     /// is stopped, as the paper's authors stopped theirs.
     EeLeftWorkspace,
+    /// No tray pose was accepted for longer than the task's `max_tray_age_s` (the tag out of the
+    /// camera's view, the camera or the pose operator stopped): the run is stopped instead of
+    /// acting on an estimate that no longer follows the tray.
+    TrayNotSeen,
 }
-impl_message!(TaskStatus, "palmflow/TaskStatus/4", seq);
+impl_message!(TaskStatus, "palmflow/TaskStatus/5", seq);

@@ -851,7 +851,7 @@ mod tests {
         x[3] = 1.0;
         x[7..10].copy_from_slice(&p);
         x[16..19].copy_from_slice(&v);
-        LcsState { stamp_ns: t_ns, seq: 0, x }
+        LcsState { stamp_ns: t_ns, x, ..Default::default() }
     }
 
     #[test]

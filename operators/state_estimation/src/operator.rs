@@ -138,6 +138,7 @@ impl Operator for StateEstimationOp {
         let out = io.write(&self.out);
         out.stamp_ns = stamp;
         out.x = x;
+        out.tray_age_s = tray.age_s;
         Ok(())
     }
 }

@@ -32,7 +32,8 @@
 //! identity), zero velocities except the tray's desired angular velocity, which is the
 //! axis-angle orientation error `log(q_des q_tray^-1)` (world frame; paper appendix X-B, notes
 //! section 3.8), and the task outcome: success once the last target is reached, failure if the
-//! tray falls, leaves the workspace, is lost from a reached target, or a cycle runs out of time.
+//! tray falls, leaves the workspace, is lost from a reached target, is not seen for
+//! `max_tray_age_s` ([`TaskOutcome::TrayNotSeen`]), or a cycle runs out of time.
 
 #[cfg(feature = "operator")]
 pub mod operator;
@@ -145,6 +146,11 @@ pub struct TaskParams {
     /// How the palm lets go of the placed tray during `settle_s` (see [`Release`]). Default none:
     /// the final target is held (the paper ends its runs at the last target).
     pub release: Option<Release>,
+    /// Longest time without an accepted tray pose (the state's `tray_age_s`) before the run is
+    /// stopped with [`TaskOutcome::TrayNotSeen`], s; `null` for no limit. Default 0.5 (the tray
+    /// filter's longest extrapolation): in normal runs the age stays below 0.15 s (the camera's
+    /// frame period plus its delivery delay; 0.034 s between poses at 30 Hz, 0.1 s at 10 Hz).
+    pub max_tray_age_s: Option<f64>,
 }
 
 /// The EE's allowed box, world frame, m.
@@ -194,6 +200,7 @@ impl Default for TaskParams {
             palm_gate: None,
             ee_workspace: None,
             release: None,
+            max_tray_age_s: Some(0.5),
         }
     }
 }
@@ -374,6 +381,11 @@ impl TaskParams {
         {
             return err("release.ee".into(), format!("{:?}", r.ee), "must be finite");
         }
+        if let Some(a) = self.max_tray_age_s
+            && !(a > 0.0 && a.is_finite())
+        {
+            return err("max_tray_age_s".into(), a.to_string(), "must be > 0 (s), or null for no limit");
+        }
         Ok(())
     }
 }
@@ -471,6 +483,16 @@ impl TaskSequencer {
         self.params.ee_workspace.is_some_and(|w| (0..3).any(|a| p[a] < w.min[a] || p[a] > w.max[a]))
     }
 
+    /// Stops a running task whose tray has not been seen for longer than `max_tray_age_s`
+    /// (`age_s`: the state's `tray_age_s`), before the next [`Self::update`] acts on it.
+    pub fn watch_tray_age(&mut self, age_s: f64) {
+        let stale = self.params.max_tray_age_s.is_some_and(|m| age_s.is_nan() || age_s > m);
+        if stale && self.out.outcome == TaskOutcome::Running {
+            self.out.outcome = TaskOutcome::TrayNotSeen;
+            self.out.finished = true;
+        }
+    }
+
     /// Whether the tray at `p_tray`, `q_tray`, moving at `v_tray`, is within the thresholds of `spec`.
     pub fn at_target(
         &self,
@@ -545,23 +567,10 @@ impl TaskSequencer {
                 }
             } else {
                 // The next cycle starts at once, from where the tray is.
-                self.out.cycle += 1;
-                self.out.phase = 0;
-                self.out.reached_at_s = [f64::NAN; MAX_TARGETS];
-                self.cycle_start_s = Some(t_s);
-                self.cycle_retries = 0;
-                self.under_since_s = None;
-                self.pursuit_from = None;
-                self.slow_since_s = None;
+                self.start_cycle(t_s);
             }
-        } else if p_tray.z < self.params.fall_z_m {
-            self.out.outcome = TaskOutcome::TrayFell;
-        } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
-            self.out.outcome = TaskOutcome::LeftWorkspace;
-        } else if self.ee_outside(x) {
-            self.out.outcome = TaskOutcome::EeLeftWorkspace;
-        } else if t_s - t0 > self.params.time_limit_s {
-            self.out.outcome = TaskOutcome::TimeLimit;
+        } else {
+            self.check_bounds(t_s, t0, x, &p_tray);
         }
         if !matches!(self.out.outcome, TaskOutcome::Running | TaskOutcome::Success) {
             self.out.finished = true;
@@ -572,6 +581,32 @@ impl TaskSequencer {
         };
         self.write_target(&spec, &q_tray);
         &self.out
+    }
+
+    /// The next cycle, from its first target, at `t_s`.
+    fn start_cycle(&mut self, t_s: f64) {
+        self.out.cycle += 1;
+        self.out.phase = 0;
+        self.out.reached_at_s = [f64::NAN; MAX_TARGETS];
+        self.cycle_start_s = Some(t_s);
+        self.cycle_retries = 0;
+        self.under_since_s = None;
+        self.pursuit_from = None;
+        self.slow_since_s = None;
+    }
+
+    /// The run's limits at `t_s` (the cycle started at `t0`): the tray fallen or out of its
+    /// workspace, the EE out of its box, the cycle's time limit.
+    fn check_bounds(&mut self, t_s: f64, t0: f64, x: &[f64; 19], p_tray: &Vector3<f64>) {
+        if p_tray.z < self.params.fall_z_m {
+            self.out.outcome = TaskOutcome::TrayFell;
+        } else if (0..3).any(|a| p_tray[a] < self.params.workspace_min[a] || p_tray[a] > self.params.workspace_max[a]) {
+            self.out.outcome = TaskOutcome::LeftWorkspace;
+        } else if self.ee_outside(x) {
+            self.out.outcome = TaskOutcome::EeLeftWorkspace;
+        } else if t_s - t0 > self.params.time_limit_s {
+            self.out.outcome = TaskOutcome::TimeLimit;
+        }
     }
 
     /// Target `phase` of this cycle: reached, held, released after its idle time (and the palm
@@ -1033,6 +1068,34 @@ mod tests {
         s.update(11.95, &state([0.69, 0.0, 0.485]));
         assert_eq!(s.output().outcome, TaskOutcome::TimeLimit);
         assert!(s.output().finished, "a failure finishes at once");
+    }
+
+    #[test]
+    fn a_tray_not_seen_for_too_long_stops_the_run() {
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        let resting = state([0.7, 0.0, 0.485]);
+        s.watch_tray_age(0.08);
+        s.update(0.1, &resting);
+        s.watch_tray_age(0.5);
+        s.update(0.5, &resting);
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "0.5 s old: at the limit");
+        s.watch_tray_age(0.501);
+        s.update(0.51, &resting);
+        assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::TrayNotSeen, true));
+        s.watch_tray_age(0.0);
+        s.update(0.52, &resting);
+        assert_eq!(s.output().outcome, TaskOutcome::TrayNotSeen, "the outcome is final");
+        // A NaN age is no age: stopped too.
+        let mut s = TaskSequencer::new(TaskParams::default()).unwrap();
+        s.watch_tray_age(f64::NAN);
+        assert_eq!(s.output().outcome, TaskOutcome::TrayNotSeen);
+        // No limit: never stopped for it.
+        let mut s = TaskSequencer::new(TaskParams { max_tray_age_s: None, ..Default::default() }).unwrap();
+        s.watch_tray_age(100.0);
+        s.update(0.1, &resting);
+        assert_eq!(s.output().outcome, TaskOutcome::Running);
+        let bad = TaskParams { max_tray_age_s: Some(0.0), ..Default::default() };
+        assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "max_tray_age_s");
     }
 
     #[test]

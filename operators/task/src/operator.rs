@@ -63,7 +63,8 @@ impl Operator for TaskOp {
 
     fn tick(&mut self, io: &mut Io) -> Result<(), OperatorError> {
         let now_ns = io.now_ns();
-        let Some(x) = io.read_fresh(&self.state).map(|s| s.x) else { return Ok(()) };
+        let Some((x, tray_age_s)) = io.read_fresh(&self.state).map(|s| (s.x, s.tray_age_s)) else { return Ok(()) };
+        self.seq_fsm.watch_tray_age(tray_age_s);
         let out = *self.seq_fsm.update(io.secs(now_ns), &x);
         // The target given: the retry's, or target `phase` of the cycle (the last while settling).
         let p = self.seq_fsm.params();

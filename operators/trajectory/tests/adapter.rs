@@ -12,7 +12,7 @@ const MS: u64 = 1_000_000;
 fn state(p_ee: [f64; 3], stamp_ns: u64) -> LcsState {
     let mut x = [0.0; LCS_STATE_DIM];
     x.set_p_ee(p_ee);
-    LcsState { stamp_ns, seq: 0, x }
+    LcsState { stamp_ns, x, ..Default::default() }
 }
 
 /// A plan solved from the state at `stamp_ns`: the EE moves along -x at 0.1 m/s from `p0`,
