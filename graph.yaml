@@ -22,8 +22,8 @@ operators:
   sim:
     kind: sim
     # Camera at 30 Hz (at the paper's 10 Hz the sweep, seeds 1-10, is 10/10 too, no retry, the
-    # place at 5.66 s median against 5.22 s; the estimate's error p50 / p99 11.4 / 68 mm against
-    # 2.3 / 24.9 mm).
+    # place at 6.08 s median against 5.25 s; the estimate's error p50 / p99 11.2 / 67 mm against
+    # 2.2 / 26.2 mm).
     params: { scene: models/scenes/tray_supports.yaml, camera: { rate_hz: 30.0, latency_s: 0.03 } }
     inputs: { torque: franka/torque_cmd, task: task/status }
   pose:
@@ -36,11 +36,11 @@ operators:
     kind: state_estimation
     loop: control
     # The constant-velocity tray filter (the default), not the contact-aware one (slides /
-    # rests / sticks to the palm, fused with the EE's 1 kHz motion; sweep error medians p50 2.0,
-    # p99 18.5 mm against 2.3 / 24.9 mm): with an accurate tray state the first drag truly stops
-    # short of T1 and the palm gate retries it (contact-aware 4/20; perfect state 10/10, all
-    # retried, median 7.7 s); this filter's lead over the decelerating tray declares T1 early and
-    # the lift still succeeds (20/20, 1 retry, 5.2 s). See README, "The tray estimate".
+    # rests / sticks to the palm, fused with the EE's 1 kHz motion; sweep error medians p50 1.9,
+    # p99 22.2 mm against 2.2 / 26.2 mm): with an accurate tray state the first drag truly stops
+    # short of T1 and the palm gate retries it (contact-aware 5/20; perfect state 10/10, all
+    # retried, median 7.8 s); this filter's lead over the decelerating tray declares T1 early and
+    # the lift still succeeds (20/20, no retry, 5.25 s). See README, "The tray estimate".
     # `tray_source: ground_truth` (e.g. --set state.tray_source=ground_truth) feeds the true
     # tray state from `truth` instead: an oracle for experiments, never on hardware.
     params: { tray_filter: { model: constant_velocity } }
@@ -62,9 +62,10 @@ operators:
         - { tray: [0.7, 0.0, 0.485], ee: [0.6, 0.0, 0.47], idle_s: 0.0, max_speed_mps: 0.05 }
       palm_gate: { retries: 2 }
       release: { ee: [0.55, 0.0, 0.43] }
-      # Stop if the EE leaves C3's EE box grown by 5 cm (10 cm along x: the soft lateral gains
-      # let the force carry the EE past C3's x limits, measured 0.297-0.650 against 0.35-0.60
-      # over sweep seeds 1-30), as the paper's authors stopped theirs.
+      # Stop if the EE leaves C3's EE box grown by 5 cm (10 cm along -x: the soft lateral gains
+      # let the force carry the EE past C3's x limits: 0.37-0.60 over sweep seeds 1-30 with C3's
+      # 0.35-0.65, up to 0.683 in the cycles without reset; 0.297-0.650 with 0.35-0.60), as the
+      # paper's authors stopped theirs.
       ee_workspace: { min: [0.25, -0.15, 0.30], max: [0.70, 0.15, 0.75] }
     inputs: { state: state/lcs_state }
   c3:
@@ -81,7 +82,7 @@ operators:
     # Plans are checked at the door: every knot's EE inside C3's workspace limits
     # (params/c3_tray_tuned.yaml) plus 10 cm (C3 leaves the horizon's last knot
     # free, and a replan after a hold puts it up to 5.3 cm past x_min), and forces within 50 N.
-    params: { ee_box: { min: [0.25, -0.20, 0.25], max: [0.70, 0.20, 0.80] } }
+    params: { ee_box: { min: [0.25, -0.20, 0.25], max: [0.75, 0.20, 0.80] } }
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:

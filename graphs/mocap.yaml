@@ -59,7 +59,7 @@ operators:
     # Plans are checked at the door: every knot's EE inside C3's workspace limits
     # (params/c3_tray_tuned.yaml) plus 10 cm (C3 leaves the horizon's last knot
     # free, and a replan after a hold puts it up to 5.3 cm past x_min), and forces within 50 N.
-    params: { ee_box: { min: [0.25, -0.20, 0.25], max: [0.70, 0.20, 0.80] } }
+    params: { ee_box: { min: [0.25, -0.20, 0.25], max: [0.75, 0.20, 0.80] } }
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:

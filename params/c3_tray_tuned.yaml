@@ -1,7 +1,7 @@
 # C3 parameters of the tray retrieval task, TUNED for palmflow-sim (crate palmflow-c3, struct
 # C3Params), used by graph.yaml. This is params/c3_tray.yaml (the paper's Table III, kept
 # verbatim there and pinned by palmflow-c3's tests) with the C3+ projection instead of the exact
-# MIQP, the tray velocity kept in C3's initial state, and the two deviations marked below. With it
+# MIQP, the tray velocity kept in C3's initial state, and the three deviations marked below. With it
 # graph.yaml truly completes the task in 20 of 20 sweep seeds and 20 of 20 held out (README,
 # Experiments).
 # Source of the rest: paper Table III ("Full C3 parameters used across all tray retrieval experiments"),
@@ -9,10 +9,11 @@
 #  - G and U velocity entries are 10x smaller than the position entries (0.01), as in the authors' YAML;
 #  - rho is the authors' rho_scale (G <- rho G after every ADMM iteration);
 #  - the C3+ slack weights (eta) are not in the paper (it used the MIQP); they default to lambda's.
-# Two deliberate deviations from Table III, found in closed loop against palmflow-sim (they go
+# Three deliberate deviations from Table III, found in closed loop against palmflow-sim (they go
 # with graph.yaml's soft lateral OSC gains), each marked below:
 #  - Q_v tray linear velocity 50 (Table III: 5);
-#  - q_ee_min x 0.35 (Table III: 0.4).
+#  - q_ee_min x 0.35 (Table III: 0.4);
+#  - q_ee_max x 0.65 (Table III: 0.6).
 scene: supports
 N: 5
 dt: 0.075
@@ -41,7 +42,13 @@ u_max: [10, 10, 30]
 # (it pulls the tray by friction from its near edge); with 0.4 the next plans must push the EE
 # back +x at once, and that drags the tray back off the palm.
 q_ee_min: [0.35, -0.1, 0.35]
-q_ee_max: [0.6, 0.1, 0.7]
+# EE x upper limit 0.65, not 0.6 (deviation): a tray resting 1.5-2.5 cm beyond its start (as
+# the place leaves it for the next cycle) kept the palm 12 cm or more behind its centre, and the
+# drag failed there. Measured (lockstep, ground truth): cycles without reset 20, 1, 13, 13, 20 ->
+# 20, 18, 20, 20, 18; sweep with +-2.5 cm offsets 18/20 -> 19/20; sweep seeds 1-20 20/20 either
+# way (1 retry -> none). The place's EE target stays 0.6 (at 0.65 the cycles fell to 11, 18,
+# 10, 10, 14: the tray stopped short of T3).
+q_ee_max: [0.65, 0.1, 0.7]
 projection: c3_plus      # miqp (the paper's exact projection) | c3_plus (closed form, fast)
 qp_backend: riccati      # riccati (fast, exact) | clarabel (oracle)
 warm_start: true

@@ -238,7 +238,7 @@ fn the_main_job_is_judged_by_ground_truth_and_is_reproducible() {
     assert!(g["place"]["end_distance_m"].as_f64().unwrap() < 0.05, "{g}");
     // The place's declaration agrees with the truth. The camera estimate (poses 50 ms after
     // capture) runs ahead of the decelerating tray as it nears T1 and T2 (declared with the true
-    // tray 5.6-6.1 cm and 4.9-5.2 cm away over sweep seeds 1-20; README): those declarations
+    // tray 5.8-6.4 cm and 4.8-5.2 cm away over sweep seeds 1-20; README): those declarations
     // may miss the 5 cm threshold, by less than 1.5 cm.
     for (k, t) in g["targets"].as_array().unwrap().iter().enumerate() {
         let d = t["true_distance_at_declaration_m"].as_f64().unwrap();
