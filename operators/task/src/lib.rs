@@ -2,7 +2,7 @@
 //!
 //! Targets are visited in order. Target `k` is *reached* when the tray position is within
 //! `threshold_m` (5 cm) of its tray target and, for a target with a `yaw_deg`, the tray's yaw
-//! within `yaw_threshold_deg` of it; the sequencer then waits `idle_s` (0.5 s at the first
+//! within `yaw_threshold_deg` of it and the tray flat within `tilt_threshold_deg`; the sequencer then waits `idle_s` (0.5 s at the first
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
 //! The sequence runs `cycles` times without reset (the paper's reliability test: T1, T2, T3, T1,
 //! ...): a cycle ends when its last target is reached, and the next starts at once.
@@ -59,7 +59,8 @@ pub struct TargetSpec {
     pub idle_s: f64,
     /// Tray yaw target (rotation about world z from the flat identity orientation), degrees.
     /// Default none: the tray's target orientation is flat with yaw free of any check (Table I).
-    /// With a yaw, the target is reached only with the yaw within the task's `yaw_threshold_deg`.
+    /// With a yaw, the target is reached only with the yaw within the task's `yaw_threshold_deg`
+    /// and the tray flat within its `tilt_threshold_deg`.
     #[serde(default)]
     pub yaw_deg: Option<f64>,
     /// Largest tray speed at which the target counts as reached, m/s. Default none (Table I:
@@ -120,6 +121,11 @@ pub struct TaskParams {
     pub threshold_m: f64,
     /// Yaw error that counts as reached for a target with a `yaw_deg`, degrees. Default 10.
     pub yaw_threshold_deg: f64,
+    /// For a target with a `yaw_deg`, the tray must also be flat: its normal within this of
+    /// vertical, degrees. Default 10. (The yaw of a tilted tray is no rotation about z: a tray
+    /// tipping off the palm in the wall task swept its yaw through the target as it fell, and
+    /// was declared there.)
+    pub tilt_threshold_deg: f64,
     /// Once a target is reached, the tray must stay within this distance of it until the next
     /// target is given (its idle time), m; farther is [`TaskOutcome::TrayLost`]. Default 0.2
     /// (measured: at most 0.14 in runs that hold the tray, with the filtered 10 Hz pose, and
@@ -151,6 +157,11 @@ pub struct TaskParams {
     /// filter's longest extrapolation): in normal runs the age stays below 0.15 s (the camera's
     /// frame period plus its delivery delay; 0.034 s between poses at 30 Hz, 0.1 s at 10 Hz).
     pub max_tray_age_s: Option<f64>,
+    /// A target counts as reached only on a state whose tray was seen within this, s: a tray
+    /// extrapolated past its last pose is no evidence (a tray spinning out of view swept its
+    /// extrapolated yaw through the wall task's target and was declared there while it fell).
+    /// Default 0.2 (normal ages stay below 0.09 s at 30 Hz, 0.15 s at 10 Hz).
+    pub reach_max_tray_age_s: f64,
 }
 
 /// The EE's allowed box, world frame, m.
@@ -191,6 +202,7 @@ impl Default for TaskParams {
             cycles: 1,
             threshold_m: 0.05,
             yaw_threshold_deg: 10.0,
+            tilt_threshold_deg: 10.0,
             hold_radius_m: 0.2,
             time_limit_s: 20.0,
             settle_s: 2.0,
@@ -201,6 +213,7 @@ impl Default for TaskParams {
             ee_workspace: None,
             release: None,
             max_tray_age_s: Some(0.5),
+            reach_max_tray_age_s: 0.2,
         }
     }
 }
@@ -324,6 +337,7 @@ impl TaskParams {
         for (field, v) in [
             ("threshold_m", self.threshold_m),
             ("yaw_threshold_deg", self.yaw_threshold_deg),
+            ("tilt_threshold_deg", self.tilt_threshold_deg),
             ("hold_radius_m", self.hold_radius_m),
             ("time_limit_s", self.time_limit_s),
         ] {
@@ -386,6 +400,9 @@ impl TaskParams {
         {
             return err("max_tray_age_s".into(), a.to_string(), "must be > 0 (s), or null for no limit");
         }
+        if !(self.reach_max_tray_age_s > 0.0) {
+            return err("reach_max_tray_age_s".into(), self.reach_max_tray_age_s.to_string(), "must be > 0 (s)");
+        }
         Ok(())
     }
 }
@@ -436,6 +453,8 @@ pub struct TaskSequencer {
     pursuit_from: Option<Vector3<f64>>,
     /// Since when the dragged tray has been slower than the gate's `stall_speed_mps`, s.
     slow_since_s: Option<f64>,
+    /// Age of the state's tray ([`Self::watch_tray_age`]), s.
+    tray_age_s: f64,
 }
 
 impl TaskSequencer {
@@ -463,6 +482,7 @@ impl TaskSequencer {
             retry_reached_s: None,
             pursuit_from: None,
             slow_since_s: None,
+            tray_age_s: 0.0,
         };
         let first = s.params.targets[0];
         s.write_target(&first, &UnitQuaternion::identity());
@@ -483,9 +503,12 @@ impl TaskSequencer {
         self.params.ee_workspace.is_some_and(|w| (0..3).any(|a| p[a] < w.min[a] || p[a] > w.max[a]))
     }
 
-    /// Stops a running task whose tray has not been seen for longer than `max_tray_age_s`
-    /// (`age_s`: the state's `tray_age_s`), before the next [`Self::update`] acts on it.
+    /// The age of the next state's tray (the state's `tray_age_s`), before [`Self::update`]
+    /// acts on it: a running task whose tray has not been seen for longer than
+    /// `max_tray_age_s` stops, and no target is reached on a tray older than
+    /// `reach_max_tray_age_s`. States without one count as fresh (age 0).
     pub fn watch_tray_age(&mut self, age_s: f64) {
+        self.tray_age_s = age_s;
         let stale = self.params.max_tray_age_s.is_some_and(|m| age_s.is_nan() || age_s > m);
         if stale && self.out.outcome == TaskOutcome::Running {
             self.out.outcome = TaskOutcome::TrayNotSeen;
@@ -504,7 +527,9 @@ impl TaskSequencer {
         let near = (p_tray - Vector3::from(spec.tray)).norm() < self.params.threshold_m
             && spec.max_speed_mps.is_none_or(|v| v_tray.norm() < v);
         let turned = spec.yaw_deg.is_none_or(|y| {
+            let tilt = (q_tray * Vector3::z()).z.clamp(-1.0, 1.0).acos();
             angle_diff(yaw_of(q_tray), y.to_radians()).abs() <= self.params.yaw_threshold_deg.to_radians()
+                && tilt <= self.params.tilt_threshold_deg.to_radians()
         });
         near && turned
     }
@@ -623,7 +648,8 @@ impl TaskSequencer {
                 false
             }
         };
-        if self.out.reached_at_s[k].is_nan() && at && still {
+        let seen = self.tray_age_s <= self.params.reach_max_tray_age_s;
+        if self.out.reached_at_s[k].is_nan() && at && still && seen {
             self.out.reached_at_s[k] = t_s;
         }
         let reached = self.out.reached_at_s[k];
@@ -693,7 +719,11 @@ impl TaskSequencer {
     /// sequence resumes at the first target.
     fn advance_retry(&mut self, t_s: f64, p_tray: &Vector3<f64>) {
         let Some(g) = self.params.palm_gate else { return };
-        if self.retry_reached_s.is_none() && (p_tray - Vector3::from(g.retry.tray)).norm() < self.params.threshold_m {
+        let seen = self.tray_age_s <= self.params.reach_max_tray_age_s;
+        if self.retry_reached_s.is_none()
+            && seen
+            && (p_tray - Vector3::from(g.retry.tray)).norm() < self.params.threshold_m
+        {
             self.retry_reached_s = Some(t_s);
         }
         if self.retry_reached_s.is_some_and(|r| t_s - r >= g.retry.idle_s) {
@@ -1099,6 +1129,25 @@ mod tests {
     }
 
     #[test]
+    fn a_target_is_not_reached_on_an_extrapolated_tray() {
+        let p = TaskParams {
+            targets: vec![TargetSpec::at([0.45, 0.0, 0.485], [0.45, 0.0, 0.47], 0.5)],
+            ..Default::default()
+        };
+        let mut s = TaskSequencer::new(p).unwrap();
+        let there = state([0.46, 0.0, 0.485]);
+        s.watch_tray_age(0.3);
+        s.update(1.0, &there);
+        assert!(s.output().reached_at_s[0].is_nan(), "0.3 s since the last pose: not reached");
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "but not stale yet");
+        s.watch_tray_age(0.05);
+        s.update(1.1, &there);
+        assert_eq!(s.output().reached_at_s[0], 1.1, "reached on a fresh pose");
+        let bad = TaskParams { reach_max_tray_age_s: f64::NAN, ..Default::default() };
+        assert_eq!(TaskSequencer::new(bad).unwrap_err().field, "reach_max_tray_age_s");
+    }
+
+    #[test]
     fn a_target_with_a_yaw_needs_the_orientation_too() {
         let target = TargetSpec { yaw_deg: Some(0.0), ..TargetSpec::at([0.55, 0.0, 0.485], [0.55, 0.0, 0.469], 0.0) };
         let p = TaskParams { targets: vec![target], settle_s: 0.0, ..Default::default() };
@@ -1116,6 +1165,16 @@ mod tests {
         assert!((w - Vector3::new(0.0, 0.0, -45f64.to_radians())).norm() < 1e-12, "{w}");
         s.update(0.1, &turned(10.5));
         assert_eq!(s.output().outcome, TaskOutcome::Running);
+        // At the yaw but tipped 20 deg about x (a tray falling off the palm): not reached.
+        let tipped = {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 20f64.to_radians());
+            let mut x = state([0.55, 0.01, 0.485]);
+            x[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+            x
+        };
+        assert!(yaw_of(&quaternion(&tipped)).abs() < 1e-12, "its yaw is on target");
+        s.update(0.15, &tipped);
+        assert_eq!(s.output().outcome, TaskOutcome::Running, "tilted 20 deg");
         s.update(0.2, &turned(-9.5));
         assert_eq!((s.output().outcome, s.output().finished), (TaskOutcome::Success, true));
         // A turned target: q_des in x_des, the error measured from it, wrapped across +-180.
