@@ -400,7 +400,7 @@ impl TaskParams {
         {
             return err("max_tray_age_s".into(), a.to_string(), "must be > 0 (s), or null for no limit");
         }
-        if !(self.reach_max_tray_age_s > 0.0) {
+        if self.reach_max_tray_age_s.is_nan() || self.reach_max_tray_age_s <= 0.0 {
             return err("reach_max_tray_age_s".into(), self.reach_max_tray_age_s.to_string(), "must be > 0 (s)");
         }
         Ok(())
