@@ -2,7 +2,8 @@
 //!
 //! Targets are visited in order. Target `k` is *reached* when the tray position is within
 //! `threshold_m` (5 cm) of its tray target and, for a target with a `yaw_deg`, the tray's yaw
-//! within `yaw_threshold_deg` of it and the tray flat within `tilt_threshold_deg`; the sequencer then waits `idle_s` (0.5 s at the first
+//! within `yaw_threshold_deg` of it and the tray flat within `tilt_threshold_deg`, on a tray
+//! seen within `reach_max_tray_age_s`; the sequencer then waits `idle_s` (0.5 s at the first
 //! target, 3.0 s at the second, as the paper's authors' code does) and gives the next target.
 //! The sequence runs `cycles` times without reset (the paper's reliability test: T1, T2, T3, T1,
 //! ...): a cycle ends when its last target is reached, and the next starts at once.
@@ -516,6 +517,11 @@ impl TaskSequencer {
         }
     }
 
+    /// Whether the state's tray was seen recently enough to reach a target on it.
+    fn tray_seen(&self) -> bool {
+        self.tray_age_s <= self.params.reach_max_tray_age_s
+    }
+
     /// Whether the tray at `p_tray`, `q_tray`, moving at `v_tray`, is within the thresholds of `spec`.
     pub fn at_target(
         &self,
@@ -648,8 +654,7 @@ impl TaskSequencer {
                 false
             }
         };
-        let seen = self.tray_age_s <= self.params.reach_max_tray_age_s;
-        if self.out.reached_at_s[k].is_nan() && at && still && seen {
+        if self.out.reached_at_s[k].is_nan() && at && still && self.tray_seen() {
             self.out.reached_at_s[k] = t_s;
         }
         let reached = self.out.reached_at_s[k];
@@ -719,9 +724,8 @@ impl TaskSequencer {
     /// sequence resumes at the first target.
     fn advance_retry(&mut self, t_s: f64, p_tray: &Vector3<f64>) {
         let Some(g) = self.params.palm_gate else { return };
-        let seen = self.tray_age_s <= self.params.reach_max_tray_age_s;
         if self.retry_reached_s.is_none()
-            && seen
+            && self.tray_seen()
             && (p_tray - Vector3::from(g.retry.tray)).norm() < self.params.threshold_m
         {
             self.retry_reached_s = Some(t_s);
