@@ -5,7 +5,9 @@
 #  - OSC: the authors' gains for every target (Kp 200, Kd 20 on x, y, z; no gain schedule), no
 #    torque-rate bound in its QP;
 #  - trajectory: the authors' first-order hold between plan knots (linear positions, their slope,
-#    the planned velocities' finite difference as acceleration);
+#    the planned velocities' finite difference as acceleration), and C3's u passed to the OSC as
+#    the EE force unchanged (C3's u includes holding the 0.37 kg disk, which the OSC's model
+#    carries too: the palm pushes 3.6 N harder than planned, as on the authors' robot);
 #  - task: Table I, no palm gate, no retries (plus the authors' EE abort and a release after T3);
 #  - sensing: AprilTags on camera images at 10 Hz (the paper's TagSLAM motion capture), 50 ms late;
 #  - C3's solve time modelled as 25 ms (the paper: a new plan at 30-60 Hz).
@@ -49,7 +51,11 @@ operators:
     # Plans are checked at the door: every knot's EE inside C3's workspace limits
     # (params/c3_tray.yaml) plus 10 cm (C3 leaves the horizon's last knot
     # free, and a replan after a hold puts it up to 5.3 cm past x_min), and forces within 50 N.
-    params: { ee_box: { min: [0.30, -0.20, 0.25], max: [0.70, 0.20, 0.80] }, interpolation: first_order_hold, start: plan }
+    params:
+      ee_box: { min: [0.30, -0.20, 0.25], max: [0.70, 0.20, 0.80] }
+      interpolation: first_order_hold
+      start: plan
+      ee_weight_n: [0.0, 0.0, 0.0]
     loop: control
     inputs: { plan: c3/plan, state: state/lcs_state }
   osc:
