@@ -88,6 +88,8 @@ fn sweep_runs_seeded_variations() {
     assert!(offset(&runs[0]).is_some() && offset(&runs[0]) != offset(&runs[1]), "each seed moves the tray differently");
     assert!(sets(&arms[0]).contains(&"sim.camera.seed=3".to_string()));
     assert!(sets(&arms[0]).contains(&"task.settle_s=1".to_string()), "{:?}", sets(&arms[0]));
+    let dir = Path::new(runs[0]["run_dir"].as_str().unwrap());
+    assert!(dir.join("recording.mcap").metadata().unwrap().len() > 0, "runs are recorded by default");
 }
 
 #[test]
@@ -102,8 +104,10 @@ fn ablation_switches_the_force_objective_off() {
 
 #[test]
 fn reliability_runs_cycles_without_reset() {
-    let (_, j) = experiment("reliability", &["--runs", "1", "--cycles", "2"]);
+    let (_, j) = experiment("reliability", &["--runs", "1", "--cycles", "2", "--no-recordings"]);
     let arms = check_arms(&j, 1);
+    let dir = Path::new(arms[0]["runs"][0]["run_dir"].as_str().unwrap());
+    assert!(!dir.join("recording.mcap").exists(), "--no-recordings: summary and report only");
     assert!(sets(&arms[0]).contains(&"task.cycles=2".to_string()));
     let cycles = arms[0]["cycles_truly_completed"].as_array().unwrap();
     assert!(cycles.len() == 1 && cycles[0].as_u64().unwrap() <= 2);

@@ -214,6 +214,10 @@ struct LaunchArgs {
     /// sorted by graph time at the end (byte-identical for identical runs).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Keep the run folder but write no recording (a lockstep run of the tray task records
+    /// about 8 MB per simulated second).
+    #[arg(long, conflicts_with = "record")]
+    no_record: bool,
     /// Run folder: the summary, the recording and the operators' reports. Default for lockstep
     /// graphs: `runs/<graph>-<UTC date-time>` (realtime graphs: none unless given).
     #[arg(long, conflicts_with = "no_run_dir")]
@@ -447,6 +451,7 @@ fn launch(args: LaunchArgs, reg: &Registry) -> ExitCode {
         duration_ns: args.duration,
         session,
         record: args.record.clone(),
+        no_record: args.no_record,
         run_dir: run_dir.clone(),
         summary_json: args.summary_json.clone(),
         stop: Some(stop_on_signal()),

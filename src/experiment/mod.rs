@@ -86,6 +86,10 @@ pub struct ExperimentArgs {
     /// Experiment folder (default `runs/experiment-<name>-<UTC date-time>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Keep each run's summary and report but not its recording: a run records about 8 MB per
+    /// simulated second (the reliability experiment's 5 runs of 20 cycles some 4.5 GB).
+    #[arg(long)]
+    pub no_recordings: bool,
 }
 
 /// One arm: a configuration run `runs` times.
@@ -316,6 +320,7 @@ fn specs(arm: &Arm, args: &ExperimentArgs, dir: &Path, seeded_offsets: bool) -> 
                 seed,
                 set,
                 dir: dir.join(&slug).join(format!("seed-{seed}")),
+                record: !args.no_recordings,
             })
         })
         .collect()

@@ -23,6 +23,8 @@ pub struct RunSpec {
     /// `op.param=value` overrides.
     pub set: Vec<String>,
     pub dir: PathBuf,
+    /// Whether the run writes `recording.mcap` into its folder.
+    pub record: bool,
 }
 
 /// What a run gave, read from its summary (ground truth first).
@@ -151,6 +153,9 @@ fn run_one(exe: &Path, spec: &RunSpec) -> RunResult {
     };
     let mut cmd = Command::new(exe);
     cmd.arg("launch").arg(&spec.graph).arg("--no-zenoh").arg("--run-dir").arg(&spec.dir);
+    if !spec.record {
+        cmd.arg("--no-record");
+    }
     for s in &spec.set {
         cmd.arg("--set").arg(s);
     }

@@ -51,8 +51,11 @@ pub struct LaunchOptions {
     /// Record every stream produced here to this MCAP file ([`crate::record`]: streamed in realtime
     /// graphs, sorted and deterministic in lockstep ones).
     pub record: Option<PathBuf>,
-    /// Run folder: `summary.json`, `recording.mcap` (unless `record` names another file) and what
-    /// operators write at the end ([`crate::Operator::report`]). Created if missing.
+    /// No recording at all, not even the run folder's (`record` unset).
+    pub no_record: bool,
+    /// Run folder: `summary.json`, `recording.mcap` (unless `record` names another file or
+    /// `no_record` is set) and what operators write at the end ([`crate::Operator::report`]).
+    /// Created if missing.
     pub run_dir: Option<PathBuf>,
     /// Also write the run summary (the `summary.json` of the run folder) here.
     pub summary_json: Option<PathBuf>,
@@ -81,9 +84,11 @@ pub struct StreamReport {
 }
 
 impl LaunchOptions {
-    /// Where the recording goes: `record`, else `<run_dir>/recording.mcap`.
+    /// Where the recording goes: `record`, else `<run_dir>/recording.mcap` unless `no_record`.
     pub fn record_path(&self) -> Option<PathBuf> {
-        self.record.clone().or_else(|| self.run_dir.as_ref().map(|d| d.join("recording.mcap")))
+        self.record
+            .clone()
+            .or_else(|| self.run_dir.as_ref().filter(|_| !self.no_record).map(|d| d.join("recording.mcap")))
     }
 }
 
