@@ -51,7 +51,8 @@ pub struct LaunchOptions {
     /// Record every stream produced here to this MCAP file ([`crate::record`]: streamed in realtime
     /// graphs, sorted and deterministic in lockstep ones).
     pub record: Option<PathBuf>,
-    /// No recording at all, not even the run folder's (`record` unset).
+    /// No `recording.mcap` in the run folder. An explicit `record` file still wins (the CLI's
+    /// `--no-record` refuses `--record`).
     pub no_record: bool,
     /// Run folder: `summary.json`, `recording.mcap` (unless `record` names another file or
     /// `no_record` is set) and what operators write at the end ([`crate::Operator::report`]).
