@@ -53,6 +53,10 @@ projection: c3_plus      # miqp (the paper's exact projection) | c3_plus (closed
 qp_backend: riccati      # riccati (fast, exact) | clarabel (oracle)
 warm_start: true
 miqp: { big_m: 100000, box_bound: 100, max_nodes: 5000 }
+# The authors' (D-REB) latency compensation. graph.yaml's drag depends on it: with C3's 2 ms
+# delay the predicted EE runs ahead of the measured one up to the clamp (5.6 cm, 9 % of plans in
+# the main job), and from the measured EE (use_predicted_x0: false) sweep seeds 1-10 fail 0/10
+# (max_accel 5: 1/10, 3: 4/10). See README, "C3 plans our drag from a predicted EE".
 latency: { use_predicted_x0: true, solve_time_filter_alpha: 0.95, max_accel: 10, min_ee_speed: 0.01 }
 # Measured tray velocity in C3's state (c3_tray.yaml, the paper's configuration, zeroes it as the
 # authors' code did; this file, like its projection c3_plus, differs from it there too).

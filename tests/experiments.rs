@@ -59,6 +59,9 @@ fn check_arms(json: &Value, runs_per_arm: usize) -> Vec<Value> {
                 assert!(r["true_distance_at_declaration_m"].is_array() && r["reasons"].is_array(), "{r}");
                 assert_eq!(r["success"] == true, r["reasons"].as_array().unwrap().is_empty(), "{r}");
                 assert!(dir.join("report.html").exists());
+                assert_eq!(r["c3_x0_ee_offset_p99_mm"], report["c3_x0_ee_offset_mm"]["p99"], "{r}");
+                let share = r["c3_x0_clamped_share"].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&share), "{r}");
             }
             arms.push(a.clone());
         }

@@ -59,6 +59,10 @@ pub struct RunResult {
     pub completion_without_dwells_s: Option<f64>,
     pub retries: u64,
     pub cycles_truly_completed: u64,
+    /// How far the EE in C3's initial state was from the measured EE, p99 over the plans, mm
+    /// (the latency compensation's prediction), and the share of plans at its clamp.
+    pub c3_x0_ee_offset_p99_mm: Option<f64>,
+    pub c3_x0_clamped_share: Option<f64>,
     pub sim_time_s: f64,
     pub wall_time_s: f64,
 }
@@ -89,6 +93,8 @@ impl RunResult {
             completion_without_dwells_s: None,
             retries: 0,
             cycles_truly_completed: 0,
+            c3_x0_ee_offset_p99_mm: None,
+            c3_x0_clamped_share: None,
             sim_time_s: 0.0,
             wall_time_s: 0.0,
         }
@@ -135,6 +141,8 @@ impl RunResult {
             completion_without_dwells_s: g["completion_without_dwells_s"].as_f64(),
             retries: r["retries"].as_u64().unwrap_or(0),
             cycles_truly_completed: g["cycles_truly_completed"].as_u64().unwrap_or(0),
+            c3_x0_ee_offset_p99_mm: r["c3_x0_ee_offset_mm"]["p99"].as_f64(),
+            c3_x0_clamped_share: r["c3_x0_clamped_share"].as_f64(),
             sim_time_s: r["sim_time_s"].as_f64().unwrap_or(0.0),
             wall_time_s: summary["wall_s"].as_f64().unwrap_or(0.0),
         }

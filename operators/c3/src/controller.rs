@@ -40,6 +40,9 @@ pub struct Plan {
     pub lambda: DMatrix<f64>,
     /// The initial state used (after latency compensation), 19.
     pub x0: DVector<f64>,
+    /// The latency compensation's EE prediction hit its clamp (`p_meas +- a dt^2` or
+    /// `v_meas +- a dt`) on some axis: C3 planned from the clamp's edge, not from the prediction.
+    pub x0_clamped: bool,
     /// Filtered solve time used, s.
     pub tau_bar_s: f64,
     /// MIQP branch-and-bound nodes of this solve (0 for C3+).
@@ -56,6 +59,7 @@ impl Plan {
             u: DMatrix::zeros(NU, nh),
             lambda: DMatrix::zeros(m, nh),
             x0: DVector::zeros(NX),
+            x0_clamped: false,
             tau_bar_s: 0.0,
             miqp_nodes: 0,
         }
@@ -250,6 +254,7 @@ impl C3Controller {
         self.x0.copy_from(&self.x_meas);
         let lat = &self.params.latency;
         let v_meas = (x[I_V_EE].powi(2) + x[I_V_EE + 1].powi(2) + x[I_V_EE + 2].powi(2)).sqrt();
+        let mut clamped = false;
         if lat.use_predicted_x0 && self.have_plan && self.plan.status.has_plan() && v_meas > lat.min_ee_speed {
             let dt = self.params.dt;
             let t = t_state_s + tau;
@@ -259,6 +264,7 @@ impl C3Controller {
                 let v = self.plan.state_at(t, I_V_EE + i);
                 self.x0[I_P_EE + i] = p.clamp(x[I_P_EE + i] - dp, x[I_P_EE + i] + dp);
                 self.x0[I_V_EE + i] = v.clamp(x[I_V_EE + i] - dv, x[I_V_EE + i] + dv);
+                clamped |= (p - x[I_P_EE + i]).abs() > dp || (v - x[I_V_EE + i]).abs() > dv;
             }
         }
         let status = self.solver.solve(&self.lcs, &self.x0, &self.x_des);
@@ -272,6 +278,7 @@ impl C3Controller {
         plan.lambda.copy_from(&self.solver.plan_lambda);
         plan.lambda.scale_mut(s);
         plan.x0.copy_from(&self.x0);
+        plan.x0_clamped = clamped;
         plan.tau_bar_s = tau;
         plan.miqp_nodes = self.solver.miqp_nodes;
         let finite = plan.x.iter().chain(plan.u.iter()).chain(plan.lambda.iter()).all(|v| v.is_finite());
@@ -344,6 +351,7 @@ impl C3Controller {
         plan.t0_s = t_state_s + solve_time_s;
         plan.dt_s = dt;
         plan.x0.copy_from_slice(x);
+        plan.x0_clamped = false;
         plan.tau_bar_s = solve_time_s;
         plan.miqp_nodes = 0;
         self.have_plan = true;

@@ -63,14 +63,17 @@ fn ee_part_of_x0_is_predicted_from_the_previous_plan_with_clamps() {
     let p = c.step(&x1, &xd, t1, 0.03).unwrap();
     let tau = p.tau_bar_s;
     let dt = 0.075;
+    let mut clamped = false;
     for i in 0..3 {
         for (idx, lim) in [(i, 10.0 * dt * dt), (10 + i, 10.0 * dt)] {
             let row: Vec<f64> = prev.x.row(idx).iter().copied().collect();
             let pred = interp(prev.t0_s, prev.dt_s, &row, t1 + tau);
             let expect = pred.clamp(x1[idx] - lim, x1[idx] + lim);
             assert!((p.x0[idx] - expect).abs() < 1e-12, "x0[{idx}] = {} vs {expect}", p.x0[idx]);
+            clamped |= (pred - x1[idx]).abs() > lim;
         }
     }
+    assert_eq!(p.x0_clamped, clamped, "x0_clamped says whether some axis hit its clamp");
     for i in (3..10).chain(13..19) {
         assert_eq!(p.x0[i], x1[i], "tray state {i} must be the measurement");
     }
@@ -80,4 +83,5 @@ fn ee_part_of_x0_is_predicted_from_the_previous_plan_with_clamps() {
     let p2 = c.step(&x2, &xd, 0.06, 0.03).unwrap();
     assert!((p2.x0[0] - x2[0]).abs() <= 10.0 * dt * dt + 1e-12);
     assert!((p2.x0[0] - x2[0]).abs() > 0.5 * 10.0 * dt * dt, "clamped at the bound");
+    assert!(p2.x0_clamped, "the clamp bound is reported");
 }

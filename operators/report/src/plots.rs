@@ -344,6 +344,10 @@ pub struct C3Solve {
     pub wall_ms: f64,
     /// The solve produced a plan.
     pub ok: bool,
+    /// Distance of the EE position in C3's initial state from the measured one, mm.
+    pub x0_offset_mm: f64,
+    /// The latency compensation's prediction hit its clamp.
+    pub x0_clamped: bool,
 }
 
 /// Contact forces on the tray (simulator ground truth), N: normal is along the tray's z axis
@@ -640,7 +644,14 @@ mod tests {
             TargetStep { t_s: 0.0, phase: 0, p_ee: [0.45, 0.0, 0.47], p_tray: [0.45, 0.0, 0.485] },
             TargetStep { t_s: 1.5, phase: 1, p_ee: [0.45, 0.0, 0.585], p_tray: [0.45, 0.0, 0.6] },
         ];
-        let c3 = (0..50).map(|i| (i as f64 * 0.04, C3Solve { wall_ms: 5.0 + (i % 7) as f64, ok: i != 13 })).collect();
+        let c3 = (0..50)
+            .map(|i| {
+                (
+                    i as f64 * 0.04,
+                    C3Solve { wall_ms: 5.0 + (i % 7) as f64, ok: i != 13, x0_offset_mm: 0.0, x0_clamped: false },
+                )
+            })
+            .collect();
         (ee, tray, targets, c3)
     }
 

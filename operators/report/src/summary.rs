@@ -292,6 +292,12 @@ pub struct RunSummary {
     pub c3_solve_p50_ms: f64,
     pub c3_solve_p99_ms: f64,
     pub c3_solve_max_ms: f64,
+    /// How far the EE in C3's initial state was from the measured EE, mm, over the plans: the
+    /// latency compensation replaces it by the previous plan's prediction, clamped to
+    /// `a dt^2` of the measurement (`c3-dairlib-notes.md` 3.6).
+    pub c3_x0_ee_offset_mm: ErrorStats,
+    /// Share of the plans whose prediction hit that clamp (C3 planned from the clamp's edge).
+    pub c3_x0_clamped_share: f64,
     /// Franka I/O events over the run.
     pub franka_missed: u64,
     pub franka_torque_clamped: u64,
@@ -445,7 +451,8 @@ impl RunLog {
         self.c3_received += 1;
         self.c3_seq = self.c3_seq.max(d.seq);
         self.c3_failures = self.c3_failures.max(d.failures);
-        self.c3.push(d.stamp_ns, C3Solve { wall_ms: 1e3 * d.wall_solve_s, ok });
+        let x0_offset_mm = 1e3 * d.x0_ee_offset_m;
+        self.c3.push(d.stamp_ns, C3Solve { wall_ms: 1e3 * d.wall_solve_s, ok, x0_offset_mm, x0_clamped: d.x0_clamped });
     }
 
     pub fn on_franka(&mut self, f: &FrankaStatus) {
@@ -526,6 +533,10 @@ impl RunLog {
     pub fn summary(&self, wall_s: f64, units: &[UnitSummary]) -> RunSummary {
         let mut ms: Vec<f64> = self.c3.rows().iter().map(|r| r.1.wall_ms).filter(|v| v.is_finite()).collect();
         ms.sort_by(f64::total_cmp);
+        let mut x0_offset = ErrorAccum::new();
+        let solved = || self.c3.rows().iter().filter(|r| r.1.ok);
+        solved().for_each(|r| x0_offset.add(r.1.x0_offset_mm));
+        let clamped = solved().filter(|r| r.1.x0_clamped).count();
         let s = self.status.clone().unwrap_or_default();
         let sim_time_s = secs(s.stamp_ns);
         let c3_solves = self.c3_seq.max(self.c3_received);
@@ -560,6 +571,8 @@ impl RunLog {
             c3_solve_p50_ms: percentile(&ms, 0.5),
             c3_solve_p99_ms: percentile(&ms, 0.99),
             c3_solve_max_ms: ms.last().copied().unwrap_or(0.0),
+            c3_x0_ee_offset_mm: x0_offset.stats(solved().map(|r| r.1.x0_offset_mm)),
+            c3_x0_clamped_share: if x0_offset.n > 0 { clamped as f64 / x0_offset.n as f64 } else { 0.0 },
             franka_missed: self.franka.missed,
             franka_torque_clamped: self.franka.torque_clamped,
             franka_rate_clamped: self.franka.rate_clamped,
@@ -607,6 +620,14 @@ impl RunSummary {
             self.franka_torque_clamped,
             self.franka_rate_clamped,
         );
+        if self.c3_solves > 0 {
+            line += &format!(
+                "; C3's initial EE {:.1} mm p50, {:.1} mm p99 from the measured one ({:.0} % of plans at the prediction's clamp)",
+                self.c3_x0_ee_offset_mm.p50,
+                self.c3_x0_ee_offset_mm.p99,
+                100.0 * self.c3_x0_clamped_share
+            );
+        }
         if self.retries > 0 {
             line += &format!("; the drag was started over {} time(s) (palm not under the tray)", self.retries);
         }
@@ -728,6 +749,16 @@ impl RunSummary {
                 format!(
                     "p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
                     self.c3_solve_p50_ms, self.c3_solve_p99_ms, self.c3_solve_max_ms
+                ),
+            ),
+            kv(
+                "initial EE from the measured EE",
+                format!(
+                    "p50 {:.1} mm, p99 {:.1} mm, max {:.1} mm; {:.1} % of plans at the prediction's clamp",
+                    self.c3_x0_ee_offset_mm.p50,
+                    self.c3_x0_ee_offset_mm.p99,
+                    self.c3_x0_ee_offset_mm.max,
+                    100.0 * self.c3_x0_clamped_share
                 ),
             ),
         ];
@@ -911,6 +942,9 @@ mod tests {
                     seq: i / 20 + 1,
                     wall_solve_s: 1e-3 * (1 + (i / 20) % 10) as f64,
                     failures,
+                    // Every fifth plan predicted at the clamp (56 mm), the others 1 mm off.
+                    x0_ee_offset_m: if (i / 20) % 5 == 0 { 0.056 } else { 0.001 },
+                    x0_clamped: (i / 20) % 5 == 0,
                     ..Default::default()
                 });
             }
@@ -960,6 +994,11 @@ mod tests {
             },
         ];
         let s = log.summary(4.0, &units);
+        // Over the 99 plans (the solve at 1 s failed; it was one at the clamp): 19 at the clamp.
+        let x0 = s.c3_x0_ee_offset_mm;
+        assert!((x0.p50 - 1.0).abs() < 1e-9 && (x0.max - 56.0).abs() < 1e-9, "{x0:?}");
+        assert!((s.c3_x0_clamped_share - 19.0 / 99.0).abs() < 1e-12, "{}", s.c3_x0_clamped_share);
+        assert!(s.line().contains("C3's initial EE 1.0 mm p50"), "{}", s.line());
         assert!(s.task_success, "the task's own verdict");
         assert!(!s.success, "ground truth: the targets were given after the truth seen");
         assert_eq!(s.judged_by, "ground truth");
