@@ -3,7 +3,7 @@
 //! truth: in one process with the camera and with motion capture, and split over two network
 //! namespaces (robot and mpc) where the test runs as root. A run whose task fails by ground
 //! truth is run once more, and a second failure fails the test
-//! ([`support::twice_if_the_task_fails`]: the success rate itself is measured by runs). Its own
+//! ([`support::twice_if_the_run_fails`]: the success rate itself is measured by runs). Its own
 //! test binary, and its tests one at a time, so no other test competes for the CPU while the
 //! loop runs against the wall clock.
 
@@ -11,7 +11,7 @@ mod support;
 
 use std::process::Command;
 
-use support::{check_real_time_run, launch_split, namespaces, root, summary, text, tmp, twice_if_the_task_fails};
+use support::{check_real_time_run, launch_split, namespaces, root, summary, text, tmp, twice_if_the_run_fails};
 
 /// Held by each test: one real-time run at a time.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -21,7 +21,7 @@ fn the_task_completes_in_real_time_in_one_process() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tmp("one");
     for (name, graph) in [("camera", "graph.yaml"), ("mocap", "graphs/mocap.yaml")] {
-        twice_if_the_task_fails(name, |k| {
+        twice_if_the_run_fails(name, |k| {
             let f = dir.join(format!("{name}-{k}.json"));
             let o = Command::new(env!("CARGO_BIN_EXE_palmflow"))
                 .args(["launch", graph, "--clock", "realtime", "--no-run-dir", "--summary-json", f.to_str().unwrap()])
@@ -49,7 +49,7 @@ fn the_task_completes_in_real_time_split_over_two_network_namespaces() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let Some(ns) = namespaces(1) else { return };
     let dir = tmp("split");
-    twice_if_the_task_fails("split", |k| {
+    twice_if_the_run_fails("split", |k| {
         let (rf, mf) = (dir.join(format!("robot-{k}.json")), dir.join(format!("mpc-{k}.json")));
         let robot = launch_split(Some(&ns.0[0]), "robot", &rf, &["--listen", "tcp/10.78.1.1:7447"]);
         let mpc = launch_split(Some(&ns.0[1]), "mpc", &mf, &["--connect", "tcp/10.78.1.1:7447"]);

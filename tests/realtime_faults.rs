@@ -2,9 +2,9 @@
 //! plans from a rogue publisher, MPC killed and restarted, link cuts, network delay, a slow
 //! subscriber, a camera that goes dark. Each test asserts the outcome (ground truth where the task should complete), the
 //! 1 kHz loop's deadline and longest cycle, and the counters in the robot's summary. Where the
-//! task should complete, a run whose task fails by ground truth (and only by it: every fault
-//! assertion holds) is run once more ([`support::twice_if_the_task_fails`]); the task's own
-//! success rate in real time is measured by runs, not by these tests. Tests that cut a kernel
+//! task should complete, a run that fails (by ground truth, or a check during a host stall) is
+//! run once more and the second must pass everything ([`support::twice_if_the_run_fails`]); the
+//! task's own success rate in real time is measured by runs, not by these tests. Tests that cut a kernel
 //! link run in network namespaces (root; they say SKIPPED otherwise); the others run on
 //! loopback. One run at a time: the loop runs against the wall clock.
 
@@ -17,7 +17,7 @@ use std::time::Duration;
 use support::rogue::{Rogue, plan, wall_ns, wire};
 use support::{
     GRAPH, Watched, check_loop, check_timing, free_port, holds, launch_split, namespaces, stream, summary_of, tmp,
-    twice_if_the_task_fails, verdict,
+    twice_if_the_run_fails, verdict,
 };
 use zenoh::Wait;
 
@@ -96,7 +96,7 @@ fn plans_from_a_rogue_publisher_are_rejected_at_the_door() {
 fn a_rogue_publisher_beside_the_mpc_is_refused() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tmp("rogue-beside");
-    twice_if_the_task_fails("rogue beside the mpc", |k| {
+    twice_if_the_run_fails("rogue beside the mpc", |k| {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
         let (rf, mf) = (dir.join(format!("robot-{k}.json")), dir.join(format!("mpc-{k}.json")));
         let robot = Watched::new(launch_split(None, "robot", &rf, &["--listen", &endpoint]));
@@ -217,7 +217,7 @@ fn link_cut(net: u8, cut: Duration) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let Some(ns) = namespaces(net) else { return };
     let dir = tmp(&format!("cut{net}"));
-    twice_if_the_task_fails(&format!("link cut {cut:?}"), |k| {
+    twice_if_the_run_fails(&format!("link cut {cut:?}"), |k| {
         let (rf, mf) = (dir.join(format!("robot-{k}.json")), dir.join(format!("mpc-{k}.json")));
         let addr = format!("tcp/10.78.{net}.1:7447");
         let mut robot = Watched::new(launch_split(Some(&ns.0[0]), "robot", &rf, &["--listen", &addr]));
@@ -326,7 +326,7 @@ fn network_delay_shows_in_the_plan_age_and_past_the_limit_the_loop_holds() {
 fn a_slow_subscriber_and_monitors_do_not_stall_the_loop() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tmp("slow");
-    twice_if_the_task_fails("slow subscriber and monitors", |k| {
+    twice_if_the_run_fails("slow subscriber and monitors", |k| {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
         let (rf, mf) = (dir.join(format!("robot-{k}.json")), dir.join(format!("mpc-{k}.json")));
         let mut robot = Watched::new(launch_split(None, "robot", &rf, &["--listen", &endpoint]));
