@@ -26,7 +26,11 @@ fn write_files(dir: &Path, log: &RunLog, summary: &RunSummary, run: &RunEnd) -> 
     let series = log.series(&summary.reached_s);
     let figures: [(&str, &str, DrawFn); 4] = [
         ("fig8.svg", "EE and tray x / z against time (paper Fig. 8)", plots::fig8_svg),
-        ("c3_solve_times.svg", "C3 wall-clock solve time per plan", plots::c3_solve_times_svg),
+        (
+            "c3_solve_times.svg",
+            "C3 per plan: wall-clock solve time, initial EE against the measured EE",
+            plots::c3_solve_times_svg,
+        ),
         ("contact_forces.svg", "Contact forces on the tray", plots::contact_forces_svg),
         ("estimation_error.svg", "Tray state estimation error", plots::estimation_error_svg),
     ];

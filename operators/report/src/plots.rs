@@ -499,24 +499,39 @@ pub fn c3_figure(s: &RunSeries) -> Figure {
     } else {
         vec![hrule(0.5, "p50", Dash::Dashed), hrule(0.99, "p99", Dash::Dotted)]
     };
+    // How far C3's initial EE (the latency compensation's prediction) was from the measured one.
+    let offset = |clamped: bool| {
+        s.c3.iter().filter(|c| c.1.ok && c.1.x0_clamped == clamped).map(|c| (c.0, c.1.x0_offset_mm)).collect()
+    };
     Figure {
-        title: format!("C3 solve time per plan ({} plans)", s.c3.len()),
+        title: format!("C3 per plan ({} plans): solve time, and its initial EE against the measured EE", s.c3.len()),
         x_label: "sim time of the state solved from [s]".into(),
-        panels: vec![Panel {
-            y_label: "wall solve time [ms]".into(),
-            series: vec![
-                Series { mark: Mark::Dots, ..Series::line("plan", BLUE, pick(true)) },
-                Series { mark: Mark::Crosses, ..Series::line("failed solve", RED, pick(false)) },
-            ],
-            vrules: reached_rules(s, true),
-            hrules,
-            // From 0, so that the times read as a fraction of the budget.
-            y_range: ms.last().filter(|m| **m > 0.0).map(|m| (0.0, 1.08 * m)),
-            ..Default::default()
-        }],
+        panels: vec![
+            Panel {
+                y_label: "wall solve time [ms]".into(),
+                series: vec![
+                    Series { mark: Mark::Dots, ..Series::line("plan", BLUE, pick(true)) },
+                    Series { mark: Mark::Crosses, ..Series::line("failed solve", RED, pick(false)) },
+                ],
+                vrules: reached_rules(s, true),
+                hrules,
+                // From 0, so that the times read as a fraction of the budget.
+                y_range: ms.last().filter(|m| **m > 0.0).map(|m| (0.0, 1.08 * m)),
+                ..Default::default()
+            },
+            Panel {
+                y_label: "initial EE - measured EE [mm]".into(),
+                series: vec![
+                    Series { mark: Mark::Dots, ..Series::line("predicted", GREEN, offset(false)) },
+                    Series { mark: Mark::Crosses, ..Series::line("at the prediction clamp", ORANGE, offset(true)) },
+                ],
+                vrules: reached_rules(s, false),
+                ..Default::default()
+            },
+        ],
         x_range: run_range(s),
         width_px: 1200,
-        panel_height_px: 420,
+        panel_height_px: 320,
     }
 }
 
@@ -648,7 +663,12 @@ mod tests {
             .map(|i| {
                 (
                     i as f64 * 0.04,
-                    C3Solve { wall_ms: 5.0 + (i % 7) as f64, ok: i != 13, x0_offset_mm: 0.0, x0_clamped: false },
+                    C3Solve {
+                        wall_ms: 5.0 + (i % 7) as f64,
+                        ok: i != 13,
+                        x0_offset_mm: if i == 7 { 56.0 } else { 1.0 },
+                        x0_clamped: i == 7,
+                    },
                 )
             })
             .collect();
@@ -754,7 +774,15 @@ mod tests {
         assert_eq!(p.hrules.iter().map(|r| r.at).collect::<Vec<_>>(), [8.0, 11.0]);
         let svg = render_svg(&fig).unwrap();
         assert!(svg.contains("p50 8.00 ms") && svg.contains("p99 11.00 ms") && svg.contains("wall solve time [ms]"));
-        assert_eq!(count(&svg, "<circle"), 49 + 1, "a dot per plan and the legend's");
+        assert_eq!(
+            count(&svg, "<circle"),
+            (49 + 1) + (48 + 1),
+            "a dot per plan and a legend dot, per panel (the clamped plan is a cross)"
+        );
+        let offsets = &fig.panels[1];
+        assert_eq!(offsets.series[0].points.len() + offsets.series[1].points.len(), 49, "solved plans only");
+        assert_eq!(offsets.series[1].points, [(7.0 * 0.04, 56.0)], "the plan at the clamp");
+        assert!(svg.contains("initial EE - measured EE [mm]") && svg.contains("at the prediction clamp"));
     }
 
     #[test]
