@@ -74,7 +74,10 @@ operators:
     # age measured at the loop in real time (p50 2.1 ms, one process and split over two
     # network namespaces; C3+ solves in 0.9 ms p50). With 20 ms (C3 at 50 Hz, within the
     # paper's 30-60 Hz) 11 of sweep seeds 1-20 retry the drag and 18 succeed; with 2 ms none
-    # retries and 20 succeed, as in real time (README, Experiments).
+    # retries and 20 succeed, as in real time (README, Experiments). The drag relies on the
+    # latency compensation's predicted EE, which runs up to 5.6 cm ahead of the measured one
+    # (the run summary says how far; from the measured EE the drag fails: README, "C3 plans our
+    # drag from a predicted EE").
     params: { file: params/c3_tray_tuned.yaml, latency_ms: 2 }
     inputs: { state: state/lcs_state, target: task/target }
   trajectory:
