@@ -17,8 +17,6 @@ pub struct C3Diagnostics {
     /// How far the EE position of C3's initial state (after the latency compensation's
     /// prediction from the previous plan) was from the measured one, m.
     pub x0_ee_offset_m: f64,
-    /// The same for the EE velocity, m/s.
-    pub x0_ee_velocity_offset_mps: f64,
     /// The prediction hit its clamp: C3 planned from the clamp's edge.
     pub x0_clamped: bool,
 }

@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use crate::dynamics::{I_P_EE, I_V_EE};
+use crate::dynamics::I_P_EE;
 use crate::qp::QpStatus;
 use crate::{C3Controller, C3Params, PlantModel, Scene, SolveStatus, TrayInertia};
 use palmflow_api::{Input, Io, Operator, OperatorError, Output, ParamCheck, Params, Setup};
@@ -186,12 +186,8 @@ impl Operator for C3Op {
         d.wall_solve_s = wall_s;
         d.failures = self.failures;
         d.status = status;
-        let offset = |i0: usize| match &plan {
-            Some(p) => (0..3).map(|i| (p.x0[i0 + i] - x[i0 + i]).powi(2)).sum::<f64>().sqrt(),
-            None => 0.0,
-        };
-        d.x0_ee_offset_m = offset(I_P_EE);
-        d.x0_ee_velocity_offset_mps = offset(I_V_EE);
+        d.x0_ee_offset_m =
+            plan.as_ref().map_or(0.0, |p| (I_P_EE..I_P_EE + 3).map(|i| (p.x0[i] - x[i]).powi(2)).sum::<f64>().sqrt());
         d.x0_clamped = plan.as_ref().is_some_and(|p| p.x0_clamped);
         let Some(plan) = plan else { return Ok(()) };
         let (nh, m) = (plan.u.ncols(), plan.lambda.nrows());
